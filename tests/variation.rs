@@ -1,7 +1,7 @@
 //! Soil variation and terrain (layers, rocks, random field, carving):
-//! the defaults reproduce, to the last bit, the state recorded from the
-//! build before any of it existed (golden values of the paper-moving dig at
-//! t = 70 s); an explicitly configured but neutral profile equals the default;
+//! the defaults reproduce the state recorded from the build before any of it
+//! existed (golden values of the paper-moving dig at t = 70 s) to rounding,
+//! and this build's to the last bit; an explicitly configured but neutral profile equals the default;
 //! a rock raises the peak force and PD's depth error; the random field is
 //! deterministic from its seed with the configured mean and spread; the
 //! carved surface never rises and a second pass digs into it.
@@ -19,30 +19,58 @@ fn last_record(sc: &Scenario) -> StepRecord {
     last
 }
 
+/// `got` equals the earlier build's `old` to rounding (1e-12 relative, or
+/// 1e-15 absolute for values near zero) and this build's `now` bit for bit.
+fn golden(name: &str, got: f64, old: f64, now: f64) {
+    let tol = (1e-12 * old.abs()).max(1e-15);
+    assert!(
+        (got - old).abs() <= tol,
+        "{name}: {got:e} vs earlier {old:e}"
+    );
+    assert_eq!(got.to_bits(), now.to_bits(), "{name}: {got:e} vs {now:e}");
+}
+
 #[test]
-fn defaults_reproduce_the_earlier_build_bit_for_bit() {
-    // Recorded with the build before soil variation, sensors and actuators
-    // existed (shortest round-trip text of each f64).
+fn defaults_reproduce_the_earlier_builds() {
+    // `old`: recorded with the build before soil variation, sensors and
+    // actuators existed; `now`: after the performance work (shared trig by
+    // angle sums, one factorisation per state, the IK's single atan2 for
+    // θ1), which moved the dig by rounding only (≤ 1e-14 relative after 70 s).
     let mut sc = Scenario::paper_moving();
     sc.controller = ControllerKind::Pd;
     let r = last_record(&sc);
-    assert_eq!(r.q[0], 1.4175352799275034);
-    assert_eq!(r.q[1], -2.5862150511318447);
-    assert_eq!(r.q[2], -0.32450582464484173);
-    assert_eq!(r.qd[0], 0.00000012955486032686516);
-    assert_eq!(r.tip[0], 0.5595352745139341);
-    assert_eq!(r.tip[1], -0.13135416914829956);
-    assert_eq!(r.force[0], -42.59129785922312);
-    assert_eq!(r.force[1], -18.362257506055887);
-    assert_eq!(r.env[0], 0.5950271099541172);
+    golden("q1", r.q[0], 1.4175352799275034, 1.4175352799275038);
+    golden("q2", r.q[1], -2.5862150511318447, -2.5862150511318447);
+    golden("q3", r.q[2], -0.32450582464484173, -0.32450582464484196);
+    golden("qd1", r.qd[0], 1.2955486032686516e-7, 1.2955486081130387e-7);
+    golden("tip_x", r.tip[0], 0.5595352745139341, 0.559535274513934);
+    golden(
+        "tip_y",
+        r.tip[1],
+        -0.13135416914829956,
+        -0.13135416914829945,
+    );
+    golden("f_x", r.force[0], -42.59129785922312, -42.59129785922265);
+    golden("f_y", r.force[1], -18.362257506055887, -18.362257506058576);
+    golden("env_x", r.env[0], 0.5950271099541172, 0.5950271099541179);
     assert_eq!(r.failures, 7);
     sc.controller = ControllerKind::Compliance;
     let r = last_record(&sc);
-    assert_eq!(r.q[0], 1.3386578360203851);
-    assert_eq!(r.tip[1], -0.1480274572321345);
-    assert_eq!(r.force[0], -64.98693250746453);
-    assert_eq!(r.ctrl.accommodation[0], -0.05634211813354831);
-    assert_eq!(r.ctrl.accommodation[1], 0.016571883210102577);
+    golden("q1", r.q[0], 1.3386578360203851, 1.3386578360203858);
+    golden("tip_y", r.tip[1], -0.1480274572321345, -0.14802745723213392);
+    golden("f_x", r.force[0], -64.98693250746453, -64.98693250746396);
+    golden(
+        "x_f",
+        r.ctrl.accommodation[0],
+        -0.05634211813354831,
+        -0.05634211813354861,
+    );
+    golden(
+        "y_f",
+        r.ctrl.accommodation[1],
+        0.016571883210102577,
+        0.01657188321010208,
+    );
 }
 
 #[test]

@@ -417,28 +417,32 @@ impl Scenario {
     pub fn check_path(&self, arm: &Arm) -> Result<Vector3<f64>> {
         let path = self.trench();
         let n = 2000 * path.passes.max(1) as usize;
-        let mut q0 = Vector3::zeros();
+        let phi = path.bucket_angle;
+        let phi_sc = phi.sin_cos();
         for i in 0..=n {
             let t = path.moving_time() * i as f64 / n as f64;
             let pt = path.eval(t);
-            let unreachable = Error::PathUnreachable {
-                t,
-                x: pt.pos[0],
-                y: pt.pos[1],
-                phi: path.bucket_angle,
-            };
-            let q = arm
-                .ik(pt.pos[0], pt.pos[1], path.bucket_angle, self.path.elbow)
-                .map_err(|_| unreachable.clone())?;
-            // A stretched or folded elbow makes θ̇_des unbounded.
-            if q[1].sin().abs() < 1e-6 {
-                return Err(unreachable);
-            }
-            if i == 0 {
-                q0 = q;
+            let (_, _, c2) = arm.wrist_and_elbow_cos(pt.pos[0], pt.pos[1], phi_sc);
+            // Out of reach (|cos θ2| > 1), or a stretched or folded elbow
+            // (|sin θ2| < 1e-6), which makes θ̇_des unbounded.
+            if !(1.0 - c2 * c2 >= 1e-12) {
+                return Err(Error::PathUnreachable {
+                    t,
+                    x: pt.pos[0],
+                    y: pt.pos[1],
+                    phi,
+                });
             }
         }
-        Ok(q0)
+        let start = path.eval(0.0).pos;
+        arm.ik_solve(start[0], start[1], phi, phi_sc, self.path.elbow)
+            .map(|s| s.q)
+            .ok_or(Error::PathUnreachable {
+                t: 0.0,
+                x: start[0],
+                y: start[1],
+                phi,
+            })
     }
 
     /// Validates everything and assembles the simulator for `self.controller`.

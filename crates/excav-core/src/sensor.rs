@@ -57,6 +57,8 @@ pub struct Sensor {
     next_sample_t: f64,
     samples: u64,
     started: bool,
+    /// Whether every stage is at its ideal default (the reading is F_c).
+    ideal: bool,
 }
 
 impl Sensor {
@@ -75,12 +77,17 @@ impl Sensor {
             next_sample_t: 0.0,
             samples: 0,
             started: false,
+            ideal: p.noise_std == [0.0; 2]
+                && p.bias == [0.0; 2]
+                && p.bandwidth_hz == 0.0
+                && p.rate_hz == 0.0,
         }
     }
 
     /// True when every stage is at its ideal default.
+    #[inline]
     pub fn is_ideal(&self) -> bool {
-        self.p == SensorParams::default()
+        self.ideal
     }
 
     /// Back to the initial state.

@@ -22,7 +22,9 @@
 //! momentum in a plastic impact).
 
 use crate::actuator::ActuatorParams;
-use crate::arm::{Arm, ArmEval, Elbow, accel_phi, effective_tip_mass, joint_from_absolute};
+use crate::arm::{
+    Accel, Arm, ArmEval, Elbow, Trig, absolute, effective_tip_mass, joint_from_absolute,
+};
 use crate::control::{
     AnyController, ControlInput, ControlOutput, Controller, Desired, ForceFilter, LevelTrench,
 };
@@ -217,6 +219,71 @@ fn ratio(num: f64, den: f64) -> f64 {
     if den > 0.0 { num / den } else { 0.0 }
 }
 
+/// The plant at one state (Eqs. 4, 7): the arm evaluation, the soil's
+/// ratcheted force and carried mass, and Eq. 7 factored, so that the
+/// measured force and the RK4 stage derivative share one factorisation.
+#[derive(Debug, Clone, Copy)]
+struct PlantPoint {
+    /// Tip position, m.
+    tip: Vector2<f64>,
+    /// Tip Jacobian with respect to φ, m/rad.
+    jac_phi: Matrix2x3<f64>,
+    /// J̇θ̇, m/s².
+    jdot_qdot: Vector2<f64>,
+    /// Sines and cosines of the absolute angles.
+    trig: Trig,
+    /// Ratcheted B+K force of the soil, N.
+    f: Vector2<f64>,
+    /// Carried soil mass, kg.
+    m: Vector2<f64>,
+    /// Eq. 7 factored; `None` on a numerical breakdown.
+    accel: Option<Accel>,
+}
+
+impl PlantPoint {
+    /// The plant at joint rates `qd` and the pose whose trig is `trig`.
+    #[inline(always)]
+    fn new<S: SoilModel>(arm: &Arm, soil: &S, trig: Trig, qd: &Vector3<f64>) -> Self {
+        let mut eval = ArmEval::default();
+        arm.eval_trig(&trig, qd, &mut eval);
+        let f = soil.resist_force(&eval.tip, &eval.tip_vel);
+        let m = soil.added_mass();
+        let accel = Accel::new(&eval, &m, &f);
+        PlantPoint {
+            tip: eval.tip,
+            jac_phi: eval.jac_phi,
+            jdot_qdot: eval.jdot_qdot,
+            trig,
+            f,
+            m,
+            accel,
+        }
+    }
+
+    /// dx/dt = [θ̇; θ̈] under the net joint torque `tau` (NaN on a breakdown).
+    #[inline]
+    fn derivative(&self, tau: &Vector3<f64>, qd: &Vector3<f64>, dxdt: &mut State) {
+        let qdd = match &self.accel {
+            Some(a) => joint_from_absolute(&a.phi_accel(tau)),
+            None => Vector3::repeat(f64::NAN),
+        };
+        dxdt.fixed_rows_mut::<3>(0).copy_from(qd);
+        dxdt.fixed_rows_mut::<3>(3).copy_from(&qdd);
+    }
+
+    /// The measured F_c = M_s ρ̈ + F_BK under the net torque `tau` (Eq. 4) and
+    /// F_BK alone, N; `None` on a numerical breakdown.
+    #[inline]
+    fn measured_force(&self, tau: &Vector3<f64>) -> Option<(Vector2<f64>, Vector2<f64>)> {
+        if self.m == Vector2::zeros() {
+            return Some((self.f, self.f));
+        }
+        let pdd = self.accel.as_ref()?.phi_accel(tau);
+        let acc = self.jac_phi * pdd + self.jdot_qdot;
+        Some((self.m.component_mul(&acc) + self.f, self.f))
+    }
+}
+
 /// The plant's right-hand side for RK4: arm + soil with τ held.
 struct PlantRhs<'a, S: SoilModel> {
     arm: &'a Arm,
@@ -228,36 +295,37 @@ struct PlantRhs<'a, S: SoilModel> {
     /// Start of the control period, s.
     t0: f64,
     act: ActuatorParams,
-    eval: ArmEval,
+    /// Whether the actuators are ideal (τ = the held command at every stage).
+    ideal: bool,
+    /// Absolute angles at the start of the RK4 step, rad, and their trig:
+    /// the stages' trig follows by [`Trig::shifted`].
+    phi0: Vector3<f64>,
+    trig0: Trig,
 }
 
-/// dx/dt = [θ̇; θ̈] from an arm evaluation at x, the soil and the held torque.
-#[inline]
-fn plant_derivative<S: SoilModel>(
-    e: &ArmEval,
-    soil: &S,
-    tau: &Vector3<f64>,
-    qd: &Vector3<f64>,
-    dxdt: &mut State,
-) {
-    let f = soil.resist_force(&e.tip, &e.tip_vel);
-    let m = soil.added_mass();
-    let qdd = match accel_phi(e, tau, &m, &f) {
-        Some(pdd) => joint_from_absolute(&pdd),
-        None => Vector3::repeat(f64::NAN),
-    };
-    dxdt.fixed_rows_mut::<3>(0).copy_from(qd);
-    dxdt.fixed_rows_mut::<3>(3).copy_from(&qdd);
+impl<S: SoilModel> PlantRhs<'_, S> {
+    /// The net torque at time `t` and joint rates `qd`, N·m.
+    #[inline]
+    fn torque(&self, t: f64, qd: &Vector3<f64>) -> Vector3<f64> {
+        if self.ideal {
+            self.cmd
+        } else {
+            self.act.net(&self.tau0, &self.cmd, t - self.t0, qd)
+        }
+    }
 }
 
 impl<S: SoilModel> OdeSystem<6> for PlantRhs<'_, S> {
     #[inline]
-    fn derivative(&mut self, _t: f64, x: &State, dxdt: &mut State) {
+    fn derivative(&mut self, t: f64, x: &State, dxdt: &mut State) {
         let q = x.fixed_rows::<3>(0).into_owned();
         let qd = x.fixed_rows::<3>(3).into_owned();
-        self.arm.eval(&q, &qd, &mut self.eval);
-        let tau = self.act.net(&self.tau0, &self.cmd, _t - self.t0, &qd);
-        plant_derivative(&self.eval, self.soil, &tau, &qd, dxdt);
+        let trig = self
+            .trig0
+            .shifted(&(absolute(&q) - self.phi0))
+            .unwrap_or_else(|| Trig::new(&q));
+        let tau = self.torque(t, &qd);
+        PlantPoint::new(self.arm, self.soil, trig, &qd).derivative(&tau, &qd, dxdt);
     }
 }
 
@@ -272,6 +340,7 @@ pub fn plant_rk4_step<S: SoilModel>(
     x: &mut State,
     h: f64,
 ) {
+    let q = x.fixed_rows::<3>(0).into_owned();
     let mut rhs = PlantRhs {
         arm,
         soil,
@@ -279,7 +348,9 @@ pub fn plant_rk4_step<S: SoilModel>(
         cmd: *tau,
         t0: 0.0,
         act: ActuatorParams::default(),
-        eval: ArmEval::default(),
+        ideal: true,
+        phi0: absolute(&q),
+        trig0: Trig::new(&q),
     };
     rk4.step(&mut rhs, 0.0, h, x);
 }
@@ -294,26 +365,7 @@ pub fn measured_force<S: SoilModel>(
     qd: &Vector3<f64>,
     tau: &Vector3<f64>,
 ) -> Option<(Vector2<f64>, Vector2<f64>)> {
-    let mut e = ArmEval::default();
-    arm.eval(q, qd, &mut e);
-    measured_force_at(&e, soil, tau)
-}
-
-/// [`measured_force`] from an arm evaluation at the state.
-#[inline]
-fn measured_force_at<S: SoilModel>(
-    e: &ArmEval,
-    soil: &S,
-    tau: &Vector3<f64>,
-) -> Option<(Vector2<f64>, Vector2<f64>)> {
-    let f = soil.resist_force(&e.tip, &e.tip_vel);
-    let m = soil.added_mass();
-    if m == Vector2::zeros() {
-        return Some((f, f));
-    }
-    let pdd = accel_phi(e, tau, &m, &f)?;
-    let acc = e.jac_phi * pdd + e.jdot_qdot;
-    Some((m.component_mul(&acc) + f, f))
+    PlantPoint::new(arm, soil, Trig::new(q), qd).measured_force(tau)
 }
 
 /// Joint rates after the tip picks up the carried mass `m_add` at rest (a
@@ -425,7 +477,13 @@ pub struct Simulator {
     tau_applied: Vector3<f64>,
     /// Whether this step's command was saturated.
     saturated: bool,
-    eval: ArmEval,
+    /// The plant at the current state (shared by the measured force and the
+    /// first RK4 stage of the next period).
+    point: PlantPoint,
+    /// Whether the actuators are ideal.
+    ideal_actuator: bool,
+    /// Whether `desired` belongs to this run (false after a reset).
+    desired_valid: bool,
     /// (sin, cos) of the path's bucket angle.
     phi_sc: (f64, f64),
 }
@@ -445,6 +503,7 @@ impl Simulator {
     ) -> Result<Self> {
         let mut x0 = State::zeros();
         x0.fixed_rows_mut::<3>(0).copy_from(&q0);
+        let point = PlantPoint::new(&arm, &soil, Trig::new(&q0), &Vector3::zeros());
         let mut sim = Simulator {
             arm,
             soil,
@@ -464,7 +523,9 @@ impl Simulator {
             sensor: Sensor::new(cfg.sensor, cfg.dt),
             tau_applied: Vector3::zeros(),
             saturated: false,
-            eval: ArmEval::default(),
+            point,
+            ideal_actuator: cfg.actuator == ActuatorParams::default(),
+            desired_valid: false,
             phi_sc: path.bucket_angle.sin_cos(),
         };
         sim.reset()?;
@@ -481,10 +542,11 @@ impl Simulator {
         self.sensor.reset();
         self.tau_applied = Vector3::zeros();
         self.saturated = false;
+        self.desired_valid = false;
         self.ctrl.reset();
         let tip = self.arm.tip(&self.q());
         self.soil.reset(&tip);
-        self.arm.eval(&self.q(), &self.qd(), &mut self.eval);
+        self.update_point(Trig::new(&self.q()));
         self.observe()
     }
 
@@ -591,6 +653,12 @@ impl Simulator {
         }
     }
 
+    /// Evaluates the plant at the current state (pose trig `trig`) and soil mode.
+    #[inline]
+    fn update_point(&mut self, trig: Trig) {
+        self.point = PlantPoint::new(&self.arm, &self.soil, trig, &self.qd());
+    }
+
     /// Computes the desired motion, measured force and command at the current
     /// state, fills the record and updates the metrics.
     fn observe(&mut self) -> Result<()> {
@@ -600,36 +668,44 @@ impl Simulator {
         let qd = self.qd();
         let p = self.path.eval(t);
         let phi = self.path.bucket_angle;
-        let unreachable = Error::Unreachable {
+        let unreachable = || Error::Unreachable {
             t,
             step,
             x: p.pos[0],
             y: p.pos[1],
         };
-        let sol = self
-            .arm
-            .ik_solve(p.pos[0], p.pos[1], phi, self.phi_sc, self.cfg.elbow)
-            .ok_or(unreachable.clone())?;
-        let q_des = sol.q;
-        let qd_des = sol.rates(p.vel[0], p.vel[1]).ok_or(unreachable)?;
-        self.desired = Desired {
-            tip: p.pos,
-            tip_vel: p.vel,
-            bucket_angle: phi,
-            bucket_sin_cos: self.phi_sc,
-            q: q_des,
-            qd: qd_des,
-        };
-        // `self.eval` holds the arm evaluated at the current state.
+        // The same desired point as the last step (a hold): the same IK.
+        let same = self.desired_valid && self.desired.tip == p.pos && self.desired.tip_vel == p.vel;
+        if !same {
+            let sol = self
+                .arm
+                .ik_solve(p.pos[0], p.pos[1], phi, self.phi_sc, self.cfg.elbow)
+                .ok_or_else(unreachable)?;
+            let qd_des = sol.rates(p.vel[0], p.vel[1]).ok_or_else(unreachable)?;
+            self.desired = Desired {
+                tip: p.pos,
+                tip_vel: p.vel,
+                bucket_angle: phi,
+                bucket_sin_cos: self.phi_sc,
+                q: sol.q,
+                qd: qd_des,
+            };
+            self.desired_valid = true;
+        }
+        // `self.point` holds the plant at the current state.
         let act = &self.cfg.actuator;
-        let tau_net = if act.has_friction() {
+        let tau_net = if !self.ideal_actuator && act.has_friction() {
             self.tau_prev + act.friction(&qd)
         } else {
             self.tau_prev
         };
-        let (force, force_bk) = measured_force_at(&self.eval, &self.soil, &tau_net)
+        let Some((force, force_bk)) = self
+            .point
+            .measured_force(&tau_net)
             .filter(|(f, _)| f.iter().all(|v| v.is_finite()))
-            .ok_or(Error::Diverged { t, step })?;
+        else {
+            return Err(Error::Diverged { t, step });
+        };
         let force_sensor = self.sensor.read(t, &force);
         let input = ControlInput {
             t,
@@ -642,32 +718,33 @@ impl Simulator {
             elbow: self.cfg.elbow,
         };
         self.ctrl.update(&input, &mut self.out)?;
-        let (tau_sat, hit) = self.cfg.actuator.saturate(&self.out.tau);
-        self.out.tau = tau_sat;
-        self.saturated = hit;
+        if !self.ideal_actuator {
+            let (tau_sat, hit) = self.cfg.actuator.saturate(&self.out.tau);
+            self.out.tau = tau_sat;
+            self.saturated = hit;
+        }
         if !self.out.tau.iter().all(|v| v.is_finite()) {
             return Err(Error::Diverged { t, step });
         }
-        let tip = self.eval.tip;
+        let tip = self.point.tip;
         let depth_err = tip[1] - p.pos[1];
-        self.rec = StepRecord {
-            step,
-            t,
-            q,
-            qd,
-            tau: self.out.tau,
-            tip,
-            tip_des: p.pos,
-            tip_cmd: self.out.tip_cmd,
-            force,
-            force_sensor,
-            force_bk,
-            env: self.soil.setpoint(),
-            depth_err,
-            ctrl: self.out,
-            in_soil: self.soil.in_soil(),
-            failures: self.soil.failures(),
-        };
+        let r = &mut self.rec;
+        r.step = step;
+        r.t = t;
+        r.q = q;
+        r.qd = qd;
+        r.tau = self.out.tau;
+        r.tip = tip;
+        r.tip_des = p.pos;
+        r.tip_cmd = self.out.tip_cmd;
+        r.force = force;
+        r.force_sensor = force_sensor;
+        r.force_bk = force_bk;
+        r.env = self.soil.setpoint();
+        r.depth_err = depth_err;
+        r.ctrl = self.out;
+        r.in_soil = self.soil.in_soil();
+        r.failures = self.soil.failures();
         let (fhat, _) = self.metric_filter.update(&force);
         let a = &mut self.acc;
         if t <= self.cfg.path_duration + 1e-9 * self.cfg.dt {
@@ -700,20 +777,23 @@ impl Simulator {
             let q_before = self.q();
             let elapsed = s as f64 * h;
             {
-                // Stage 1 reuses the arm evaluation at the current state.
-                let mut k1 = State::zeros();
-                let qd = self.qd();
-                let tau = act.net(&tau0, &cmd, elapsed, &qd);
-                plant_derivative(&self.eval, &self.soil, &tau, &qd, &mut k1);
-                let mut rhs = PlantRhs {
+                let rhs = PlantRhs {
                     arm: &self.arm,
                     soil: &self.soil,
                     tau0,
                     cmd,
                     t0,
                     act,
-                    eval: ArmEval::default(),
+                    ideal: self.ideal_actuator,
+                    phi0: absolute(&q_before),
+                    trig0: self.point.trig,
                 };
+                // Stage 1 reuses the plant at the current state.
+                let mut k1 = State::zeros();
+                let qd = self.qd();
+                let tau = rhs.torque(t0 + elapsed, &qd);
+                self.point.derivative(&tau, &qd, &mut k1);
+                let mut rhs = rhs;
                 self.rk4
                     .step_with_k1(&mut rhs, t0 + elapsed, h, &mut self.x, &k1);
             }
@@ -733,17 +813,18 @@ impl Simulator {
                 cmd
             };
             self.acc.work += tau_mean.dot(&(q - q_before));
-            self.arm.eval(&q, &qd, &mut self.eval);
+            let trig = Trig::new(&q);
+            let tip = self.arm.tip_from(&trig);
             let m_before = self.soil.added_mass();
-            let event = self.soil.after_substep(&self.eval.tip);
+            let event = self.soil.after_substep(&tip);
             let m_after = self.soil.added_mass();
             // New soil picked up at rest (entry, or a heavier wedge after a
             // failure in another layer): a plastic impact. Lighter: unchanged.
             if event != SoilEvent::None && (m_after[0] > m_before[0] || m_after[1] > m_before[1]) {
                 let qd_plus = mass_change_impact(&self.arm, &q, &qd, &m_before, &m_after);
                 self.x.fixed_rows_mut::<3>(3).copy_from(&qd_plus);
-                self.arm.eval(&q, &qd_plus, &mut self.eval);
             }
+            self.update_point(trig);
             if self.soil.blocked() {
                 self.acc.blocked += h;
             }

@@ -95,6 +95,34 @@ impl Trig {
         }
     }
 
+    /// The sines and cosines at φ + δ from those at φ, for the small changes
+    /// `d` = δ of an RK4 stage (all |δ_k| ≤ [`Trig::SHIFT_MAX`] rad): the
+    /// angle-sum identities with sin δ and cos δ − 1 from their Taylor
+    /// series, truncated where the first omitted term is below 1e-17 of the
+    /// result (δ⁶/7! relative for sin δ, δ⁶/6! absolute for cos δ at
+    /// |δ| = 2⁻⁸), under the rounding of a direct evaluation. `None` for a
+    /// larger change (a joint faster than about 4 rad/s at h = 1 ms).
+    #[inline]
+    pub fn shifted(&self, d: &Vector3<f64>) -> Option<Self> {
+        if !(d.amax() <= Self::SHIFT_MAX) {
+            return None;
+        }
+        let mut out = *self;
+        for k in 0..3 {
+            let (x, z) = (d[k], d[k] * d[k]);
+            // sin δ = δ − δ³/3! + δ⁵/5!;  cos δ − 1 = −δ²/2! + δ⁴/4!.
+            let sd = x + x * z * (-1.0 / 6.0 + z * (1.0 / 120.0));
+            let cm = z * (-0.5 + z * (1.0 / 24.0));
+            let (s, c) = (self.s[k], self.c[k]);
+            out.s[k] = s + (s * cm + c * sd);
+            out.c[k] = c + (c * cm - s * sd);
+        }
+        Some(out)
+    }
+
+    /// The largest angle change [`Trig::shifted`] accepts, rad (2⁻⁸).
+    pub const SHIFT_MAX: f64 = 1.0 / 256.0;
+
     /// sin(φ_j − φ_k) by the angle-difference identity.
     #[inline]
     pub fn sin_diff(&self, j: usize, k: usize) -> f64 {
@@ -286,8 +314,9 @@ impl Arm {
         self.tip_from(&Trig::new(q))
     }
 
+    /// Forward kinematics of the bucket tip from the trig of the absolute angles, m.
     #[inline]
-    fn tip_from(&self, tr: &Trig) -> Vector2<f64> {
+    pub fn tip_from(&self, tr: &Trig) -> Vector2<f64> {
         let l = self.lengths();
         Vector2::new(
             l[0] * tr.c[0] + l[1] * tr.c[1] + l[2] * tr.c[2],
@@ -371,6 +400,18 @@ impl Arm {
             })
     }
 
+    /// The wrist point (m) that puts the tip at (x, y) m with the bucket at
+    /// the angle whose (sin, cos) is given, and the cosine of the elbow angle
+    /// θ2 that reaches it (law of cosines; outside [−1, 1]: out of reach).
+    #[inline]
+    pub fn wrist_and_elbow_cos(&self, x: f64, y: f64, (sp, cp): (f64, f64)) -> (f64, f64, f64) {
+        let [l1, l2, l3] = self.lengths();
+        let wx = x - l3 * cp;
+        let wy = y - l3 * sp;
+        let c2 = (wx * wx + wy * wy - l1 * l1 - l2 * l2) / (2.0 * l1 * l2);
+        (wx, wy, c2)
+    }
+
     /// [`Arm::ik`] with (sin φ, cos φ) given, returning the solution with the
     /// sines and cosines of its absolute angles (for [`IkSolution::rates`]);
     /// `None` when unreachable.
@@ -383,11 +424,9 @@ impl Arm {
         (sp, cp): (f64, f64),
         elbow: Elbow,
     ) -> Option<IkSolution> {
-        let [l1, l2, l3] = self.lengths();
-        let wx = x - l3 * cp;
-        let wy = y - l3 * sp;
+        let [l1, l2, _] = self.lengths();
+        let (wx, wy, c2) = self.wrist_and_elbow_cos(x, y, (sp, cp));
         let d2 = wx * wx + wy * wy;
-        let c2 = (d2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2);
         if !(c2.abs() <= 1.0) {
             return None;
         }
@@ -399,11 +438,14 @@ impl Arm {
         let k1 = l1 + l2 * c2;
         let k2 = l2 * s2;
         let th2 = sincos::atan2(s2, c2);
-        let th1 = sincos::atan2(wy, wx) - sincos::atan2(k2, k1);
+        // θ1 = angle(w) − angle(k), one atan2 of the angle difference:
+        // d2 (cos θ1, sin θ1) = (w·k, w×k) since |k| = |w|.
+        let (wk, wxk) = (wx * k1 + wy * k2, wy * k1 - wx * k2);
+        let th1 = sincos::atan2(wxk, wk);
         let th3 = phi - th1 - th2;
-        // θ1 = angle(w) − angle(k) and |k| = |w|: cos, sin of θ1 without trig.
         let (c1, s1) = if d2 > 0.0 {
-            ((wx * k1 + wy * k2) / d2, (wy * k1 - wx * k2) / d2)
+            let inv = 1.0 / d2;
+            (wk * inv, wxk * inv)
         } else {
             (th1.cos(), th1.sin())
         };
@@ -422,18 +464,26 @@ impl Arm {
     /// plant stage needs, from one `sin_cos` per link.
     #[inline]
     pub fn eval(&self, q: &Vector3<f64>, qd: &Vector3<f64>, out: &mut ArmEval) {
-        let tr = Trig::new(q);
-        let phid = absolute(qd);
+        self.eval_trig(&Trig::new(q), qd, out);
+    }
+
+    /// [`Arm::eval`] from the sines and cosines `tr` of the absolute angles
+    /// (e.g. shared with other work at the same pose, or [`Trig::shifted`]).
+    #[inline]
+    pub fn eval_trig(&self, tr: &Trig, qd: &Vector3<f64>, out: &mut ArmEval) {
+        let [s1, s2, s3] = tr.s;
+        let [c1, c2, c3] = tr.c;
+        let [l1, l2, l3] = self.params.link_length;
         let a = &self.a;
-        let c12 = tr.cos_diff(0, 1);
-        let c13 = tr.cos_diff(0, 2);
-        let c23 = tr.cos_diff(1, 2);
-        let s12 = tr.sin_diff(0, 1);
-        let s13 = tr.sin_diff(0, 2);
-        let s23 = tr.sin_diff(1, 2);
-        let h12 = a[(0, 1)] * c12;
-        let h13 = a[(0, 2)] * c13;
-        let h23 = a[(1, 2)] * c23;
+        let (a12, a13, a23) = (a[(0, 1)], a[(0, 2)], a[(1, 2)]);
+        // φ̇ = T θ̇.
+        let p1 = qd[0];
+        let p2 = p1 + qd[1];
+        let p3 = p2 + qd[2];
+        // cos and sin of φ_j − φ_k by the angle-difference identities.
+        let (k12, k13, k23) = (c1 * c2 + s1 * s2, c1 * c3 + s1 * s3, c2 * c3 + s2 * s3);
+        let (n12, n13, n23) = (s1 * c2 - c1 * s2, s1 * c3 - c1 * s3, s2 * c3 - c2 * s3);
+        let (h12, h13, h23) = (a12 * k12, a13 * k13, a23 * k23);
         out.h = Matrix3::new(
             a[(0, 0)],
             h12,
@@ -445,23 +495,26 @@ impl Arm {
             h23,
             a[(2, 2)],
         );
-        let w = phid.component_mul(&phid);
+        let (w1, w2, w3) = (p1 * p1, p2 * p2, p3 * p3);
         // c_φ,j = Σ_k a_jk sin(φ_j − φ_k) φ̇_k², with sin(φ_k − φ_j) = −sin(φ_j − φ_k).
+        let (b12, b13, b23) = (a12 * n12, a13 * n13, a23 * n23);
         out.c = Vector3::new(
-            a[(0, 1)] * s12 * w[1] + a[(0, 2)] * s13 * w[2],
-            -a[(0, 1)] * s12 * w[0] + a[(1, 2)] * s23 * w[2],
-            -a[(0, 2)] * s13 * w[0] - a[(1, 2)] * s23 * w[1],
+            b12 * w2 + b13 * w3,
+            b23 * w3 - b12 * w1,
+            -(b13 * w1 + b23 * w2),
         );
-        out.g = Vector3::new(
-            self.gb[0] * tr.c[0],
-            self.gb[1] * tr.c[1],
-            self.gb[2] * tr.c[2],
+        out.g = Vector3::new(self.gb[0] * c1, self.gb[1] * c2, self.gb[2] * c3);
+        // Link vectors l_k (cos φ_k, sin φ_k): the tip, J_φ, the tip velocity and J̇θ̇.
+        let (x1, x2, x3) = (l1 * c1, l2 * c2, l3 * c3);
+        let (y1, y2, y3) = (l1 * s1, l2 * s2, l3 * s3);
+        out.tip = Vector2::new(x1 + x2 + x3, y1 + y2 + y3);
+        out.jac_phi = Matrix2x3::new(-y1, -y2, -y3, x1, x2, x3);
+        out.phid = Vector3::new(p1, p2, p3);
+        out.tip_vel = Vector2::new(-(y1 * p1 + y2 * p2 + y3 * p3), x1 * p1 + x2 * p2 + x3 * p3);
+        out.jdot_qdot = Vector2::new(
+            -(x1 * w1 + x2 * w2 + x3 * w3),
+            -(y1 * w1 + y2 * w2 + y3 * w3),
         );
-        out.tip = self.tip_from(&tr);
-        out.jac_phi = self.jac_phi_from(&tr);
-        out.phid = phid;
-        out.tip_vel = out.jac_phi * phid;
-        out.jdot_qdot = self.jdot_qdot_from(&tr, &phid);
     }
 
     /// Inertia matrix M(θ) in joint coordinates, kg·m².
@@ -545,7 +598,7 @@ pub fn joint_from_absolute(p: &Vector3<f64>) -> Vector3<f64> {
 ///
 /// This is Eq. 7 with F_c = M_s ρ̈ + f_resist (Eq. 4) moved to the left, in
 /// φ coordinates (the generalised force of joint torques is T⁻ᵀτ, i.e.
-/// Q_φ,j = τ_j − τ_{j+1}).
+/// Q_φ,j = τ_j − τ_{j+1}). `None` if the matrix is not positive definite.
 #[inline]
 pub fn accel_phi(
     e: &ArmEval,
@@ -553,61 +606,130 @@ pub fn accel_phi(
     m_add: &Vector2<f64>,
     f_resist: &Vector2<f64>,
 ) -> Option<Vector3<f64>> {
-    let q_phi = Vector3::new(tau[0] - tau[1], tau[1] - tau[2], tau[2]);
-    let f = Vector2::new(
-        m_add[0] * e.jdot_qdot[0] + f_resist[0],
-        m_add[1] * e.jdot_qdot[1] + f_resist[1],
-    );
-    let rhs = q_phi - e.c - e.g - e.jac_phi.transpose() * f;
-    let mut h = e.h;
-    if m_add[0] != 0.0 || m_add[1] != 0.0 {
-        // h += J_φᵀ diag(m) J_φ, entry by entry (symmetric).
+    Accel::new(e, m_add, f_resist).map(|a| a.phi_accel(tau))
+}
+
+/// Eq. 7 at one state, factored: gives φ̈ for any torque with one
+/// triangular solve (see [`accel_phi`] for the equation).
+#[derive(Debug, Clone, Copy)]
+pub struct Accel {
+    /// LDLᵀ of H + J_φᵀ M_s J_φ, kg·m².
+    factor: Spd3,
+    /// −c_φ − G_φ − J_φᵀ (M_s J̇θ̇ + f_resist), N·m.
+    base: Vector3<f64>,
+}
+
+impl Accel {
+    /// Factors Eq. 7 at the state of `e` with carried mass `m_add` (kg per
+    /// axis) and resisting force `f_resist` (N); `None` if the matrix is not
+    /// positive definite.
+    #[inline]
+    pub fn new(e: &ArmEval, m_add: &Vector2<f64>, f_resist: &Vector2<f64>) -> Option<Self> {
+        let f = Vector2::new(
+            m_add[0] * e.jdot_qdot[0] + f_resist[0],
+            m_add[1] * e.jdot_qdot[1] + f_resist[1],
+        );
+        let base = -(e.c + e.g) - e.jac_phi.transpose() * f;
+        let h = &e.h;
         let j = &e.jac_phi;
-        for r in 0..3 {
-            for c in r..3 {
-                let v = m_add[0] * j[(0, r)] * j[(0, c)] + m_add[1] * j[(1, r)] * j[(1, c)];
-                h[(r, c)] += v;
-                if c != r {
-                    h[(c, r)] += v;
-                }
-            }
-        }
+        let (mx, my) = (m_add[0], m_add[1]);
+        // H + J_φᵀ diag(m) J_φ, lower triangle, entry by entry.
+        let (xj0, xj1, xj2) = (mx * j[(0, 0)], mx * j[(0, 1)], mx * j[(0, 2)]);
+        let (yj0, yj1, yj2) = (my * j[(1, 0)], my * j[(1, 1)], my * j[(1, 2)]);
+        let added = |xr: f64, yr: f64, c: usize| xr * j[(0, c)] + yr * j[(1, c)];
+        let lower = [
+            h[(0, 0)] + added(xj0, yj0, 0),
+            h[(1, 0)] + added(xj1, yj1, 0),
+            h[(2, 0)] + added(xj2, yj2, 0),
+            h[(1, 1)] + added(xj1, yj1, 1),
+            h[(2, 1)] + added(xj2, yj2, 1),
+            h[(2, 2)] + added(xj2, yj2, 2),
+        ];
+        Some(Accel {
+            factor: Spd3::factor_lower(lower)?,
+            base,
+        })
     }
-    solve_spd3(&h, &rhs)
+
+    /// φ̈ under joint torques `tau` (N·m), rad/s².
+    #[inline]
+    pub fn phi_accel(&self, tau: &Vector3<f64>) -> Vector3<f64> {
+        let q_phi = Vector3::new(tau[0] - tau[1], tau[1] - tau[2], tau[2]);
+        self.factor.solve(&(q_phi + self.base))
+    }
+}
+
+/// The LDLᵀ factorisation of a symmetric positive-definite 3×3 matrix, on
+/// the stack (three divisions, no square root).
+#[derive(Debug, Clone, Copy)]
+pub struct Spd3 {
+    /// 1/d_1, 1/d_2, 1/d_3 (the inverse pivots).
+    inv_d: [f64; 3],
+    /// l_21, l_31, l_32 (the unit lower factor).
+    l: [f64; 3],
+}
+
+impl Spd3 {
+    /// Factors `a` (its lower triangle is read); `None` if it is not positive definite.
+    #[inline]
+    pub fn factor(a: &Matrix3<f64>) -> Option<Self> {
+        Self::factor_lower([
+            a[(0, 0)],
+            a[(1, 0)],
+            a[(2, 0)],
+            a[(1, 1)],
+            a[(2, 1)],
+            a[(2, 2)],
+        ])
+    }
+
+    /// Factors the matrix whose lower triangle is (a11, a21, a31, a22, a32, a33).
+    #[inline]
+    pub fn factor_lower([a11, a21, a31, a22, a32, a33]: [f64; 6]) -> Option<Self> {
+        if !(a11 > 0.0) {
+            return None;
+        }
+        let i1 = 1.0 / a11;
+        let l21 = a21 * i1;
+        let l31 = a31 * i1;
+        let d2 = a22 - l21 * a21;
+        if !(d2 > 0.0) {
+            return None;
+        }
+        let i2 = 1.0 / d2;
+        let e32 = a32 - l31 * a21;
+        let l32 = e32 * i2;
+        let d3 = a33 - l31 * a31 - l32 * e32;
+        if !(d3 > 0.0) {
+            return None;
+        }
+        Some(Spd3 {
+            inv_d: [i1, i2, 1.0 / d3],
+            l: [l21, l31, l32],
+        })
+    }
+
+    /// Solves A x = b.
+    #[inline]
+    pub fn solve(&self, b: &Vector3<f64>) -> Vector3<f64> {
+        let [i1, i2, i3] = self.inv_d;
+        let [l21, l31, l32] = self.l;
+        // L y = b, then D z = y, then Lᵀ x = z.
+        let y1 = b[0];
+        let y2 = b[1] - l21 * y1;
+        let y3 = b[2] - l31 * y1 - l32 * y2;
+        let x3 = y3 * i3;
+        let x2 = y2 * i2 - l32 * x3;
+        let x1 = y1 * i1 - l21 * x2 - l31 * x3;
+        Vector3::new(x1, x2, x3)
+    }
 }
 
 /// Solves A x = b for a symmetric positive-definite 3×3 A by an LDLᵀ
-/// factorisation on the stack (three divisions, no square root); `None` if A
-/// is not positive definite.
+/// factorisation on the stack; `None` if A is not positive definite.
 #[inline]
 pub fn solve_spd3(a: &Matrix3<f64>, b: &Vector3<f64>) -> Option<Vector3<f64>> {
-    let d1 = a[(0, 0)];
-    if !(d1 > 0.0) {
-        return None;
-    }
-    let i1 = 1.0 / d1;
-    let l21 = a[(1, 0)] * i1;
-    let l31 = a[(2, 0)] * i1;
-    let d2 = a[(1, 1)] - l21 * a[(1, 0)];
-    if !(d2 > 0.0) {
-        return None;
-    }
-    let i2 = 1.0 / d2;
-    let e32 = a[(2, 1)] - l31 * a[(1, 0)];
-    let l32 = e32 * i2;
-    let d3 = a[(2, 2)] - l31 * a[(2, 0)] - l32 * e32;
-    if !(d3 > 0.0) {
-        return None;
-    }
-    let i3 = 1.0 / d3;
-    // L y = b, then D z = y, then Lᵀ x = z.
-    let y1 = b[0];
-    let y2 = b[1] - l21 * y1;
-    let y3 = b[2] - l31 * y1 - l32 * y2;
-    let x3 = y3 * i3;
-    let x2 = y2 * i2 - l32 * x3;
-    let x1 = y1 * i1 - l21 * x2 - l31 * x3;
-    Some(Vector3::new(x1, x2, x3))
+    Spd3::factor(a).map(|f| f.solve(b))
 }
 
 /// Effective tip mass along x and y, 1/(J M⁻¹ Jᵀ)_ii, of an arm whose joint

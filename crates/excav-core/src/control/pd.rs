@@ -93,7 +93,7 @@ impl Pd {
                     inp.elbow,
                 )
                 .map(|s| s.q)
-                .ok_or(Error::Unreachable {
+                .ok_or_else(|| Error::Unreachable {
                     t: inp.t,
                     step: inp.step,
                     x: tip_cmd[0],

@@ -390,18 +390,28 @@ impl RatchetSoil {
     }
 
     /// The soil properties at tip position (x, y).
+    #[inline]
     pub fn local(&self, x: f64, y: f64) -> LocalSoil {
-        let w = self.params.width;
-        let d = self.terrain.original(x) - y;
         let p = &self.params;
-        let mut l = LocalSoil {
-            k: self.params.k_eff(),
-            b: self.params.b_eff(),
-            m: self.params.m_eff(),
+        let base = LocalSoil {
+            k: self.k,
+            b: self.b,
+            m: p.m_eff(),
             s_dist_slope: p.s_dist_slope,
             s_dist_offset: p.s_dist_offset,
             in_rock: false,
         };
+        if self.homogeneous {
+            return base;
+        }
+        self.local_profiled(x, y, base)
+    }
+
+    /// [`RatchetSoil::local`] through the layers, field and rock, from the base soil `l`.
+    #[inline(never)]
+    fn local_profiled(&self, x: f64, y: f64, mut l: LocalSoil) -> LocalSoil {
+        let w = self.params.width;
+        let d = self.terrain.original(x) - y;
         for layer in &self.profile.layer[..self.profile.layers as usize] {
             if d >= layer.top {
                 l.k = Vector2::from(layer.k) * w;
@@ -426,10 +436,23 @@ impl RatchetSoil {
         }
         l
     }
+
+    /// The B+K force in a layered, rocky, random or FEE soil (in soil, below the surface).
+    #[inline(never)]
+    fn resist_force_profiled(&self, tip: &Vector2<f64>, vel: &Vector2<f64>) -> Vector2<f64> {
+        if let Some(fee) = &self.fee {
+            // The FEE at the local cut depth and speed, applied passively.
+            let depth = self.terrain.height(tip[0]) - tip[1];
+            let f = fee.force(depth, (-vel[0]).max(0.0));
+            return fee::fee_tip_force(&f, vel);
+        }
+        let l = self.local(tip[0], tip[1]);
+        ratchet_force(&l.k, &l.b, tip, vel, &self.env)
+    }
 }
 
 impl SoilModel for RatchetSoil {
-    #[inline]
+    #[inline(always)]
     fn resist_force(&self, tip: &Vector2<f64>, vel: &Vector2<f64>) -> Vector2<f64> {
         if !self.in_soil || tip[1] >= self.terrain.height(tip[0]) {
             return Vector2::zeros();
@@ -439,14 +462,7 @@ impl SoilModel for RatchetSoil {
         if self.homogeneous {
             return ratchet_force(&self.k, &self.b, tip, vel, &self.env);
         }
-        if let Some(fee) = &self.fee {
-            // The FEE at the local cut depth and speed, applied passively.
-            let depth = self.terrain.height(tip[0]) - tip[1];
-            let f = fee.force(depth, (-vel[0]).max(0.0));
-            return fee::fee_tip_force(&f, vel);
-        }
-        let l = self.local(tip[0], tip[1]);
-        ratchet_force(&l.k, &l.b, tip, vel, &self.env)
+        self.resist_force_profiled(tip, vel)
     }
 
     #[inline]
