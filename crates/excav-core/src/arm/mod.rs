@@ -200,6 +200,8 @@ pub struct Arm {
     a: Matrix3<f64>,
     /// Gravity coefficients g·b_k, N·m.
     gb: Vector3<f64>,
+    /// 1/(2 l1 l2) for the law of cosines of the IK, 1/m².
+    inv_2l1l2: f64,
 }
 
 impl Default for Arm {
@@ -283,7 +285,12 @@ impl Arm {
         let a23 = l2 * b3;
         let a = Matrix3::new(a11, a12, a13, a12, a22, a23, a13, a23, a33);
         let gb = Vector3::new(b1, b2, b3) * params.gravity;
-        Ok(Arm { params, a, gb })
+        Ok(Arm {
+            params,
+            a,
+            gb,
+            inv_2l1l2: 1.0 / (2.0 * l1 * l2),
+        })
     }
 
     /// The parameters this arm was built from.
@@ -408,7 +415,7 @@ impl Arm {
         let [l1, l2, l3] = self.lengths();
         let wx = x - l3 * cp;
         let wy = y - l3 * sp;
-        let c2 = (wx * wx + wy * wy - l1 * l1 - l2 * l2) / (2.0 * l1 * l2);
+        let c2 = (wx * wx + wy * wy - l1 * l1 - l2 * l2) * self.inv_2l1l2;
         (wx, wy, c2)
     }
 
@@ -776,6 +783,44 @@ mod tests {
         for (gi, ei) in g.iter().zip([66.708, 20.1105, 0.4905]) {
             assert!((gi - ei).abs() < 1e-9);
         }
+    }
+
+    #[test]
+    fn shifted_trig_agrees_with_the_angle_sum_and_direct_evaluation() {
+        // Over the whole accepted |δ| ≤ 2⁻⁸: (1) against the angle-sum
+        // identity with libm's sin δ, cos δ (the series truncation alone),
+        // to 2.5e-16; (2) against sin_cos of the shifted joint angles, to the
+        // rounding of the angles themselves (|φ| < 7: a few ulp of φ).
+        let (mut trunc, mut direct): (f64, f64) = (0.0, 0.0);
+        let mut i = 0u32;
+        let mut phi = -7.0;
+        while phi < 7.0 {
+            let d = Trig::SHIFT_MAX * ((f64::from(i) * 0.618_034).fract() * 2.0 - 1.0);
+            let q = Vector3::new(phi, 0.3, -1.1);
+            let base = Trig::new(&q);
+            let dv = Vector3::new(d, -d, 0.5 * d);
+            let got = base.shifted(&dv).unwrap();
+            let want = Trig::new(&(q + Vector3::new(dv[0], dv[1] - dv[0], dv[2] - dv[1])));
+            for k in 0..3 {
+                let (sd, cd) = dv[k].sin_cos();
+                let (s, c) = (base.s[k], base.c[k]);
+                trunc = trunc
+                    .max((got.s[k] - (s * cd + c * sd)).abs())
+                    .max((got.c[k] - (c * cd - s * sd)).abs());
+                direct = direct
+                    .max((got.s[k] - want.s[k]).abs())
+                    .max((got.c[k] - want.c[k]).abs());
+            }
+            phi += 0.001_7;
+            i += 1;
+        }
+        assert!(trunc < 2.5e-16, "truncation {trunc:e}");
+        assert!(direct < 4.0 * 8.9e-16, "direct {direct:e}");
+        assert!(
+            Trig::default()
+                .shifted(&Vector3::new(0.0, 0.01, 0.0))
+                .is_none()
+        );
     }
 
     #[test]

@@ -84,22 +84,10 @@ mod tests {
     }
 }
 
-/// atan of fdlibm (s_atan.c): reduction to [−7/16, 7/16] and an 11-term
-/// minimax polynomial; < 1 ulp.
-#[inline]
-fn atan(x: f64) -> f64 {
-    const ATANHI: [f64; 4] = [
-        4.636_476_090_008_060_935_15e-1,
-        std::f64::consts::FRAC_PI_4,
-        9.827_937_232_473_290_540_82e-1,
-        std::f64::consts::FRAC_PI_2,
-    ];
-    const ATANLO: [f64; 4] = [
-        2.269_877_745_296_168_709_24e-17,
-        3.061_616_997_868_383_017_93e-17,
-        1.390_331_103_123_099_845_16e-17,
-        6.123_233_995_736_766_035_87e-17,
-    ];
+/// fdlibm's atan kernel (s_atan.c): atan(t) for |t| ≤ 7/16, an 11-term
+/// minimax polynomial in t² (< 1 ulp), split into even and odd parts.
+#[inline(always)]
+fn atan_kernel(t: f64) -> f64 {
     const AT: [f64; 11] = [
         3.333_333_333_333_293_180_27e-1,
         -1.999_999_999_987_648_324_76e-1,
@@ -113,54 +101,59 @@ fn atan(x: f64) -> f64 {
         -3.653_157_274_421_691_552_70e-2,
         1.628_582_011_536_578_236_23e-2,
     ];
-    let ax = x.abs();
-    if ax >= 7.378_697_629_483_820_646_4e19 {
-        // 2^66
-        return (ATANHI[3] + ATANLO[3]).copysign(x);
-    }
-    let (id, t) = if ax < 0.4375 {
-        if ax < 7.450_580_596_923_828e-9 {
-            return x; // 2^-27
-        }
-        (usize::MAX, x)
-    } else if ax < 1.1875 {
-        if ax < 0.6875 {
-            (0, (2.0 * ax - 1.0) / (2.0 + ax))
-        } else {
-            (1, (ax - 1.0) / (ax + 1.0))
-        }
-    } else if ax < 2.4375 {
-        (2, (ax - 1.5) / (1.0 + 1.5 * ax))
-    } else {
-        (3, -1.0 / ax)
-    };
     let z = t * t;
     let w = z * z;
     let s1 = z * (AT[0] + w * (AT[2] + w * (AT[4] + w * (AT[6] + w * (AT[8] + w * AT[10])))));
     let s2 = w * (AT[1] + w * (AT[3] + w * (AT[5] + w * (AT[7] + w * AT[9]))));
-    if id == usize::MAX {
-        return t - t * (s1 + s2);
-    }
-    let r = ATANHI[id] - ((t * (s1 + s2) - ATANLO[id]) - t);
-    r.copysign(x)
+    t - t * (s1 + s2)
 }
 
-/// atan2(y, x) after fdlibm (e_atan2.c) for finite non-zero arguments;
-/// zeros and non-finite values go to the standard library.
+/// atan2(y, x) for finite non-zero arguments with one division and no
+/// branch: the octant folds (|y|, |x|) to a ≤ b; t = a/b, or (a − b)/(a + b)
+/// with π/4 added when a/b > tan(π/8), so |t| ≤ tan(π/8) < 7/16 for fdlibm's
+/// kernel; the result is ±(m·π/4 ± atan t) with m·π/4 in two parts (< 1 ulp
+/// more than the kernel). Zeros and non-finite values go to the standard library.
 #[inline]
 pub fn atan2(y: f64, x: f64) -> f64 {
-    const PI: f64 = std::f64::consts::PI;
-    const PI_LO: f64 = 1.224_646_799_147_353_177_2e-16;
+    // m·π/4 for m = 0..4, high and low parts.
+    const HI: [f64; 5] = [
+        0.0,
+        std::f64::consts::FRAC_PI_4,
+        std::f64::consts::FRAC_PI_2,
+        2.356_194_490_192_345,
+        std::f64::consts::PI,
+    ];
+    const LO: [f64; 5] = [
+        0.0,
+        3.061_616_997_868_383e-17,
+        6.123_233_995_736_766e-17,
+        9.184_850_993_605_148e-17,
+        1.224_646_799_147_353_2e-16,
+    ];
+    const TAN_PI_8: f64 = 0.414_213_562_373_095;
     if !(x.is_finite() && y.is_finite()) || x == 0.0 || y == 0.0 {
         return y.atan2(x);
     }
-    let z = atan((y / x).abs());
-    match (x < 0.0, y < 0.0) {
-        (false, false) => z,
-        (false, true) => -z,
-        (true, false) => PI - (z - PI_LO),
-        (true, true) => (z - PI_LO) - PI,
+    let (ax, ay) = (x.abs(), y.abs());
+    let swap = ay > ax;
+    let (a, b) = if swap { (ax, ay) } else { (ay, ax) };
+    let big = a > TAN_PI_8 * b;
+    let t = if big { (a - b) / (a + b) } else { a / b };
+    let p = atan_kernel(t);
+    // atan(a/b) = base + p;  atan2(|y|, |x|) = swap ? π/2 − that : that;
+    // x < 0: π − that.
+    let mut m = usize::from(big);
+    let mut sign = 1.0;
+    if swap {
+        m = 2 - m;
+        sign = -sign;
     }
+    if x < 0.0 {
+        m = 4 - m;
+        sign = -sign;
+    }
+    let r = HI[m] + (LO[m] + sign * p);
+    r.copysign(y)
 }
 
 #[cfg(test)]

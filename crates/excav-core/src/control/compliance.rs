@@ -55,39 +55,45 @@ impl Default for ComplianceParams {
     }
 }
 
-/// sech(x) = 1/cosh(x), safe for large |x|.
+/// sech(x) = 1/cosh(x) = 2e/(1 + e²) with e = exp(−|x|): one exponential,
+/// no overflow for any x (→ 0 as |x| → ∞), within a few ulp.
 #[inline]
 pub fn sech(x: f64) -> f64 {
-    let ax = x.abs();
-    if ax > 700.0 { 0.0 } else { 1.0 / ax.cosh() }
+    let e = (-x.abs()).exp();
+    2.0 * e / (1.0 + e * e)
 }
 
 /// The first-order force filter F̂ = F/(τ_f s + 1) on both axes, discretised
 /// exactly for a force held over each period, with its rate dF̂/dt.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ForceFilter {
-    tau_f: f64,
     decay: f64,
+    /// e^{−dt/τ_f}/τ_f, 1/s.
+    rate_gain: f64,
     fhat: Vector2<f64>,
 }
 
 impl ForceFilter {
     /// A filter with time constant `tau_f` s sampled every `dt` s, starting at F̂ = 0.
     pub fn new(tau_f: f64, dt: f64) -> Self {
+        let decay = (-dt / tau_f).exp();
         ForceFilter {
-            tau_f,
-            decay: (-dt / tau_f).exp(),
+            decay,
+            rate_gain: decay / tau_f,
             fhat: Vector2::zeros(),
         }
     }
 
     /// Feeds this step's force F (N); returns (F̂, dF̂/dt) with
-    /// F̂_k = e^{−dt/τ_f} F̂_{k−1} + (1 − e^{−dt/τ_f}) F_k and dF̂/dt = (F_k − F̂_k)/τ_f.
+    /// F̂_k = e^{−dt/τ_f} F̂_{k−1} + (1 − e^{−dt/τ_f}) F_k and dF̂/dt = (F_k − F̂_k)/τ_f,
+    /// the latter as e^{−dt/τ_f} (F_k − F̂_{k−1})/τ_f (the same quantity, off
+    /// the dependency on F̂_k).
     #[inline]
     pub fn update(&mut self, force: &Vector2<f64>) -> (Vector2<f64>, Vector2<f64>) {
         let a = self.decay;
+        let rate = (force - self.fhat) * self.rate_gain;
         self.fhat = self.fhat * a + force * (1.0 - a);
-        (self.fhat, (force - self.fhat) / self.tau_f)
+        (self.fhat, rate)
     }
 
     /// Back to F̂ = 0.
@@ -156,5 +162,37 @@ impl Controller for Compliance {
 
     fn reset(&mut self) {
         self.filter.reset();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sech_matches_one_over_cosh_and_vanishes_far_out() {
+        let mut x: f64 = -30.0;
+        while x < 30.0 {
+            let want = 1.0 / x.cosh();
+            assert!((sech(x) - want).abs() <= 4.0 * f64::EPSILON * want, "{x}");
+            x += 0.0137;
+        }
+        assert_eq!(sech(0.0), 1.0);
+        assert_eq!(sech(800.0), 0.0);
+        assert_eq!(sech(f64::NEG_INFINITY), 0.0);
+        assert!(sech(f64::NAN).is_nan());
+    }
+
+    #[test]
+    fn filter_rate_is_the_derivative_of_the_filtered_force() {
+        // dF̂/dt = (F_k − F̂_k)/τ_f, whichever way it is computed.
+        let (tau_f, dt) = (0.1, 0.001);
+        let mut f = ForceFilter::new(tau_f, dt);
+        for k in 0..500 {
+            let force = Vector2::new((k as f64 * 0.01).sin() * 80.0, -20.0 + k as f64 * 0.1);
+            let (fhat, rate) = f.update(&force);
+            let want = (force - fhat) / tau_f;
+            assert!((rate - want).norm() <= 1e-12 * (1.0 + want.norm()), "{k}");
+        }
     }
 }
