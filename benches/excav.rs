@@ -1,7 +1,8 @@
 //! Criterion benchmarks of excav (issue "Performance"): arm dynamics, one RK4
 //! plant step with soil, one closed-loop `Simulator::step` per controller, a
-//! whole 70 s paper-moving run per controller, and sweep throughput at 1 and 2
-//! threads. Inputs are seeded. `cargo bench` measures; `cargo bench -- --test`
+//! whole 70 s paper-moving run per controller (also recording every step's
+//! columns, the Rust side of `excav.simulate`), and sweep throughput at 1 and
+//! 2 threads. Inputs are seeded. `cargo bench` measures; `cargo bench -- --test`
 //! runs each once (what CI does: it checks they build and run, times nothing).
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
@@ -106,6 +107,36 @@ fn paper_run(c: &mut Criterion) {
     g.finish();
 }
 
+/// The Rust side of `excav.simulate(..., every=1)`: the same 70 s run with
+/// every step's 39 columns written into a column-major block (what the Python
+/// binding returns), so the binding's own overhead is the difference.
+fn paper_run_columns(c: &mut Criterion) {
+    use excav::record::{COLUMNS, row_values};
+    let mut g = c.benchmark_group("paper_moving_70s_columns");
+    g.sample_size(10);
+    for kind in [ControllerKind::Pd, ControllerKind::Compliance] {
+        let mut sc = Scenario::paper_moving();
+        sc.controller = kind;
+        g.bench_function(kind.name(), |b| {
+            b.iter(|| {
+                let mut sim = sc.build().unwrap();
+                let rows = sim.config().n_steps as usize + 1;
+                let mut block = vec![0.0; rows * COLUMNS.len()];
+                let mut n = 0;
+                sim.run(1, &mut |r: &excav::StepRecord| {
+                    for (c, v) in row_values(r).into_iter().enumerate() {
+                        block[c * rows + n] = v;
+                    }
+                    n += 1;
+                })
+                .unwrap();
+                black_box(block)
+            })
+        });
+    }
+    g.finish();
+}
+
 fn sweep(c: &mut Criterion) {
     let mut g = c.benchmark_group("sweep_runs");
     g.sample_size(10);
@@ -138,6 +169,7 @@ criterion_group!(
     rk4_step,
     closed_loop_step,
     paper_run,
+    paper_run_columns,
     sweep
 );
 criterion_main!(benches);

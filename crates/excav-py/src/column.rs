@@ -1,6 +1,6 @@
 //! `Column`: a read-only, zero-copy view of f64 values in a shared block.
 //!
-//! A result (a run or a sweep) owns one immutable `Arc<[f64]>` block, column
+//! A result (a run or a sweep) owns one immutable [`Block`], column
 //! after column. A `Column` holds the `Arc`, a start, a length and a stride
 //! (in elements), so columns and their slices share the block without copies.
 //! It exposes `__array_interface__` (version 3), so `numpy.asarray(col)` is a
@@ -24,10 +24,14 @@ const TYPESTR: &str = if cfg!(target_endian = "little") {
     ">f8"
 };
 
+/// The immutable column-major block of a result, shared by its columns
+/// (a vector moved into the `Arc`, never copied).
+pub type Block = Arc<Vec<f64>>;
+
 /// A read-only column of floats (SI units; see the column's name).
 #[pyclass(frozen, sequence, module = "excav._excav")]
 pub struct Column {
-    buf: Arc<[f64]>,
+    buf: Block,
     /// Block index of element 0.
     start: usize,
     len: usize,
@@ -38,7 +42,7 @@ pub struct Column {
 
 impl Column {
     /// Column `start..start + len` of `buf`, named `name`.
-    pub fn new(buf: Arc<[f64]>, start: usize, len: usize, name: &str) -> Self {
+    pub fn new(buf: Block, start: usize, len: usize, name: &str) -> Self {
         debug_assert!(start + len <= buf.len());
         Column {
             buf,

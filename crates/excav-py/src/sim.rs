@@ -2,7 +2,7 @@
 //! with torques from Python for the `external` controller).
 
 use crate::arm::PyArm;
-use crate::column::Column;
+use crate::column::{Block, Column};
 use crate::convert::{fixed, integer};
 use crate::errors::{detached, nopanic, param_err, to_py};
 use crate::scenario::{PyScenario, scenario_arg};
@@ -76,14 +76,17 @@ pub fn nearest<'a>(name: &str, names: impl IntoIterator<Item = &'a str>) -> Opti
 /// Steps `sim` to the end (or a failure), appending every `every`-th record's
 /// row — the loop of `Simulator::run`, cut into chunks with a Ctrl-C check
 /// between them.
-fn run_rows(
+/// Runs `sim` to the end in chunks with the GIL released (Ctrl-C checked
+/// between chunks), handing every `every`-th record to `sink`; the error
+/// that stopped it, if any.
+fn run_records(
     py: Python<'_>,
     sim: &mut Simulator,
     every: u64,
-    rows: &mut Vec<f64>,
+    mut sink: impl FnMut(&StepRecord) + Send,
 ) -> PyResult<Option<Error>> {
     if sim.step_index().is_multiple_of(every) {
-        rows.extend_from_slice(&row_values(sim.record()));
+        sink(sim.record());
     }
     loop {
         let outcome = nopanic(py, || {
@@ -93,7 +96,7 @@ fn run_rows(
                 }
                 let r = sim.step()?;
                 if r.step.is_multiple_of(every) {
-                    rows.extend_from_slice(&row_values(r));
+                    sink(r);
                 }
             }
             Ok(sim.is_finished())
@@ -106,11 +109,50 @@ fn run_rows(
     }
 }
 
+/// Runs `sim` recording every `every`-th step straight into a column-major
+/// block (column c at `c*rows..`), compacted if the run stopped early;
+/// the block, its row count and the error that stopped the run, if any.
+fn run_columns(
+    py: Python<'_>,
+    sim: &mut Simulator,
+    every: u64,
+) -> PyResult<(Vec<f64>, usize, Option<Error>)> {
+    let cap = ((sim.config().n_steps - sim.step_index()) / every + 1) as usize;
+    let mut block = Vec::new();
+    if cap
+        .checked_mul(NCOL)
+        .is_none_or(|len| block.try_reserve_exact(len).is_err())
+    {
+        let msg = format!(
+            "every = {every}: {cap} records of {NCOL} columns do not fit in memory; \
+             record fewer steps (a larger every)"
+        );
+        return Err(param_err(py, Some("every"), &msg));
+    }
+    block.resize(cap * NCOL, 0.0);
+    let mut n = 0usize;
+    let failure = run_records(py, sim, every, |r| {
+        if n < cap {
+            for (c, v) in row_values(r).into_iter().enumerate() {
+                block[c * cap + n] = v;
+            }
+            n += 1;
+        }
+    })?;
+    if n < cap {
+        for c in 1..NCOL {
+            block.copy_within(c * cap..c * cap + n, c * n);
+        }
+        block.truncate(n * NCOL);
+    }
+    Ok((block, n, failure))
+}
+
 /// One dig: its columns (`COLUMNS`), metrics and provenance.
 #[pyclass(frozen, module = "excav._excav")]
 pub struct Run {
     /// Column-major block: column c is `buf[c*rows .. (c+1)*rows]`.
-    buf: Arc<[f64]>,
+    buf: Block,
     rows: usize,
     metrics: Metrics,
     status: &'static str,
@@ -144,23 +186,14 @@ pub fn simulate(
     };
     let build = &sc;
     let mut sim = detached(py, || build.build())?;
-    let est = (sim.config().n_steps / every + 1).min(1 << 18) as usize;
-    let mut rows = Vec::with_capacity(est * NCOL);
-    let failure = run_rows(py, &mut sim, every, &mut rows)?;
+    let (block, n, failure) = run_columns(py, &mut sim, every)?;
     let (status, error) = match failure {
         None => ("ok", None),
         Some(e) if check => return Err(to_py(py, e)),
         Some(e) => (e.status(), Some(e.to_string())),
     };
     let metrics = sim.metrics();
-    let n = rows.len() / NCOL;
-    let buf = nopanic(py, move || {
-        let mut cols = Vec::with_capacity(rows.len());
-        for c in 0..NCOL {
-            cols.extend((0..n).map(|r| rows[r * NCOL + c]));
-        }
-        Arc::<[f64]>::from(cols)
-    })?;
+    let buf = Arc::new(block);
     Ok(Run {
         buf,
         rows: n,

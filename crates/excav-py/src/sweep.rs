@@ -5,6 +5,7 @@
 //! Determinism is the core's: sample i depends only on (scenario, seed, i),
 //! so shards merged in index order equal the local sweep exactly.
 
+use crate::column::Block;
 use crate::column::Column;
 use crate::convert::type_name;
 use crate::errors::{detached, nopanic, param_err, to_py};
@@ -394,7 +395,7 @@ pub struct SweepResult {
     rows: Vec<Row>,
     /// Column-major numeric block: drawn values (NaN for words), then per
     /// controller the metrics of `Metrics::NAMES` (NaN where the run failed).
-    block: Arc<[f64]>,
+    block: Block,
     /// Names of the block's columns.
     names: Vec<String>,
 }
@@ -426,7 +427,7 @@ impl SweepResult {
                     }));
                 }
             }
-            Arc::<[f64]>::from(b)
+            Arc::new(b)
         })?;
         Ok(SweepResult {
             spec,
