@@ -436,7 +436,7 @@ impl Scenario {
         }
         let start = path.eval(0.0).pos;
         arm.ik_solve(start[0], start[1], phi, phi_sc, self.path.elbow)
-            .map(|s| s.q)
+            .map(|s| s.angles())
             .ok_or(Error::PathUnreachable {
                 t: 0.0,
                 x: start[0],

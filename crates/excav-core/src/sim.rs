@@ -675,7 +675,11 @@ impl Simulator {
             y: p.pos[1],
         };
         // The same desired point as the last step (a hold): the same IK.
-        let same = self.desired_valid && self.desired.tip == p.pos && self.desired.tip_vel == p.vel;
+        let tracks = self.ctrl.tracks_desired_angles();
+        let same = self.desired_valid
+            && self.desired.tip == p.pos
+            && self.desired.tip_vel == p.vel
+            && (!tracks || !self.desired.q[0].is_nan());
         if !same {
             let sol = self
                 .arm
@@ -687,7 +691,11 @@ impl Simulator {
                 tip_vel: p.vel,
                 bucket_angle: phi,
                 bucket_sin_cos: self.phi_sc,
-                q: sol.q,
+                q: if tracks {
+                    sol.angles()
+                } else {
+                    Vector3::repeat(f64::NAN)
+                },
                 qd: qd_des,
             };
             self.desired_valid = true;

@@ -157,11 +157,11 @@ pub struct ArmEval {
     pub jdot_qdot: Vector2<f64>,
 }
 
-/// A closed-form IK solution with the sines and cosines of φ1 and φ2.
+/// A closed-form IK solution: the sines and cosines of φ1, φ2 and θ2 (for
+/// [`IkSolution::rates`]); the joint angles themselves, which take two atan2,
+/// from [`IkSolution::angles`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IkSolution {
-    /// Joint angles, rad.
-    pub q: Vector3<f64>,
     /// cos φ1.
     pub c1: f64,
     /// sin φ1.
@@ -170,11 +170,29 @@ pub struct IkSolution {
     pub c12: f64,
     /// sin φ2.
     pub s12: f64,
+    /// cos θ2, sin θ2.
+    c2: f64,
+    s2: f64,
+    /// d² (cos θ1, sin θ1), d the shoulder–wrist distance, m².
+    wk: f64,
+    wxk: f64,
+    /// The bucket's absolute angle φ3, rad.
+    phi: f64,
     l1: f64,
     l2: f64,
 }
 
 impl IkSolution {
+    /// The joint angles, rad: θ2 = atan2(sin θ2, cos θ2), θ1 by one atan2 of
+    /// the angle difference (the wrist direction less the elbow offset),
+    /// θ3 = φ3 − θ1 − θ2.
+    #[inline]
+    pub fn angles(&self) -> Vector3<f64> {
+        let th2 = sincos::atan2(self.s2, self.c2);
+        let th1 = sincos::atan2(self.wxk, self.wk);
+        Vector3::new(th1, th2, self.phi - th1 - th2)
+    }
+
     /// Joint rates that move the tip at velocity (vx, vy) m/s with the bucket
     /// angle held: the wrist moves with the tip, θ̇1,2 = J₂⁻¹ v (the two-link
     /// Jacobian inverted in closed form) and θ̇3 = −θ̇1 − θ̇2. `None` at the
@@ -398,7 +416,7 @@ impl Arm {
     /// out of the two-link annulus.
     pub fn ik(&self, x: f64, y: f64, phi: f64, elbow: Elbow) -> Result<Vector3<f64>> {
         self.ik_solve(x, y, phi, phi.sin_cos(), elbow)
-            .map(|s| s.q)
+            .map(|s| s.angles())
             .ok_or(Error::PathUnreachable {
                 t: f64::NAN,
                 x,
@@ -419,9 +437,9 @@ impl Arm {
         (wx, wy, c2)
     }
 
-    /// [`Arm::ik`] with (sin φ, cos φ) given, returning the solution with the
-    /// sines and cosines of its absolute angles (for [`IkSolution::rates`]);
-    /// `None` when unreachable.
+    /// [`Arm::ik`] with (sin φ, cos φ) given, returning the solution as
+    /// sines and cosines ([`IkSolution::angles`] for the angles, which cost
+    /// two atan2); `None` when unreachable.
     #[inline]
     pub fn ik_solve(
         &self,
@@ -444,24 +462,26 @@ impl Arm {
         };
         let k1 = l1 + l2 * c2;
         let k2 = l2 * s2;
-        let th2 = sincos::atan2(s2, c2);
-        // θ1 = angle(w) − angle(k), one atan2 of the angle difference:
+        // θ1 = angle(w) − angle(k), one angle difference:
         // d2 (cos θ1, sin θ1) = (w·k, w×k) since |k| = |w|.
         let (wk, wxk) = (wx * k1 + wy * k2, wy * k1 - wx * k2);
-        let th1 = sincos::atan2(wxk, wk);
-        let th3 = phi - th1 - th2;
         let (c1, s1) = if d2 > 0.0 {
             let inv = 1.0 / d2;
             (wk * inv, wxk * inv)
         } else {
+            let th1 = sincos::atan2(wxk, wk);
             (th1.cos(), th1.sin())
         };
         Some(IkSolution {
-            q: Vector3::new(th1, th2, th3),
             c1,
             s1,
             c12: (wx - l1 * c1) / l2,
             s12: (wy - l1 * s1) / l2,
+            c2,
+            s2,
+            wk,
+            wxk,
+            phi,
             l1,
             l2,
         })

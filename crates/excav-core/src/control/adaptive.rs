@@ -215,4 +215,8 @@ impl Controller for Adaptive {
             Vector2::repeat(p.kv0),
         ];
     }
+
+    fn tracks_desired_angles(&self) -> bool {
+        false
+    }
 }

@@ -163,6 +163,10 @@ impl Controller for Compliance {
     fn reset(&mut self) {
         self.filter.reset();
     }
+
+    fn tracks_desired_angles(&self) -> bool {
+        false
+    }
 }
 
 #[cfg(test)]

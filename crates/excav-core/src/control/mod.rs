@@ -69,7 +69,8 @@ pub struct Desired {
     pub bucket_angle: f64,
     /// (sin, cos) of the desired bucket angle.
     pub bucket_sin_cos: (f64, f64),
-    /// Desired joint angles from IK, rad.
+    /// Desired joint angles from IK, rad; NaN for a controller that does not
+    /// track them ([`Controller::tracks_desired_angles`]).
     pub q: Vector3<f64>,
     /// Desired joint rates θ̇_des = J_task⁻¹ (ẋ_d, ẏ_d, 0), rad/s.
     pub qd: Vector3<f64>,
@@ -122,6 +123,12 @@ pub trait Controller {
     fn update(&mut self, input: &ControlInput<'_>, out: &mut ControlOutput) -> Result<()>;
     /// Returns the controller to its initial internal state.
     fn reset(&mut self);
+    /// Whether it reads the desired joint angles [`Desired::q`] (PD does;
+    /// the compliance controllers track the IK of their own commanded point,
+    /// so the loop skips the desired IK's two atan2 for them).
+    fn tracks_desired_angles(&self) -> bool {
+        true
+    }
 }
 
 /// Every built-in controller, dispatched statically.
@@ -181,6 +188,15 @@ impl Controller for AnyController {
             AnyController::Compliance(c) => c.reset(),
             AnyController::Adaptive(c) => c.reset(),
             AnyController::External(tau) => *tau = Vector3::zeros(),
+        }
+    }
+
+    fn tracks_desired_angles(&self) -> bool {
+        match self {
+            AnyController::Pd(c) => c.tracks_desired_angles(),
+            AnyController::Compliance(c) => c.tracks_desired_angles(),
+            AnyController::Adaptive(c) => c.tracks_desired_angles(),
+            AnyController::External(_) => true,
         }
     }
 }

@@ -81,25 +81,23 @@ impl Pd {
     ) -> Result<()> {
         let d = inp.desired;
         let tip_cmd = d.tip - xf; // Eq. 12
-        let q_cmd = if xf == Vector2::zeros() {
-            d.q
-        } else {
-            inp.arm
-                .ik_solve(
-                    tip_cmd[0],
-                    tip_cmd[1],
-                    d.bucket_angle,
-                    d.bucket_sin_cos,
-                    inp.elbow,
-                )
-                .map(|s| s.q)
-                .ok_or_else(|| Error::Unreachable {
-                    t: inp.t,
-                    step: inp.step,
-                    x: tip_cmd[0],
-                    y: tip_cmd[1],
-                })?
-        };
+        // θ_c = IK(x_c, y_c) (with x_f = 0 the desired angles, to the bit).
+        let q_cmd = inp
+            .arm
+            .ik_solve(
+                tip_cmd[0],
+                tip_cmd[1],
+                d.bucket_angle,
+                d.bucket_sin_cos,
+                inp.elbow,
+            )
+            .map(|s| s.angles())
+            .ok_or_else(|| Error::Unreachable {
+                t: inp.t,
+                step: inp.step,
+                x: tip_cmd[0],
+                y: tip_cmd[1],
+            })?;
         out.tau = self.torque(inp.arm, &q_cmd, &d.qd, &inp.q, &inp.qd);
         out.q_cmd = q_cmd;
         out.tip_cmd = tip_cmd;
