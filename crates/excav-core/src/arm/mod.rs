@@ -440,7 +440,7 @@ impl Arm {
     /// [`Arm::ik`] with (sin φ, cos φ) given, returning the solution as
     /// sines and cosines ([`IkSolution::angles`] for the angles, which cost
     /// two atan2); `None` when unreachable.
-    #[inline]
+    #[inline(always)]
     pub fn ik_solve(
         &self,
         x: f64,
