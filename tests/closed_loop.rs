@@ -10,7 +10,10 @@
 //! numerical creep SPEC.md "Numerics" notes); and
 //! the 2 ms control period is refused because the soil's y mode, computed here
 //! from M, J and Table 3, leaves RK4's stability region (|R(λh)| > 1), while
-//! `sim.substeps = auto` picks the 2 substeps that make it stable.
+//! `sim.substeps = auto` picks the 2 substeps that make it stable; the
+//! recorded tip stays the forward kinematics of the recorded q to rounding
+//! over a whole dig (the state's trig follows by angle sums between direct
+//! evaluations).
 
 use excav::integrate::rk4_amplification;
 use excav::{
@@ -335,4 +338,23 @@ fn refusal_is_warranted_the_unchecked_loop_diverges_at_5ms() {
         diverged,
         "expected divergence at 5 ms (peak force {peak} N)"
     );
+}
+
+#[test]
+fn recorded_tip_is_the_forward_kinematics_of_the_recorded_state() {
+    // Between direct evaluations (every TRIG_REFRESH substeps) the state's
+    // sines and cosines follow by angle sums; the tip built from them must
+    // stay the FK of q to rounding over a whole dig, PD and compliance.
+    for controller in [ControllerKind::Pd, ControllerKind::Compliance] {
+        let mut sc = Scenario::paper_moving();
+        sc.controller = controller;
+        let mut sim = sc.build().unwrap();
+        let arm = *sim.arm();
+        let mut worst: f64 = 0.0;
+        sim.run(1, &mut |r: &StepRecord| {
+            worst = worst.max((r.tip - arm.tip(&r.q)).amax());
+        })
+        .unwrap();
+        assert!(worst < 4e-15, "{controller:?}: worst {worst:e} m");
+    }
 }

@@ -34,6 +34,12 @@ use crate::sensor::{Sensor, SensorParams};
 use crate::soil::{RatchetSoil, SoilEvent, SoilModel};
 use nalgebra::{Matrix2x3, SVector, Vector2, Vector3};
 
+/// Plant substeps between direct evaluations of the state's sines and
+/// cosines; in between they follow by [`Trig::shifted`], each shift within
+/// about an ulp, so the drift stays below 16 ulp (≈ 2e-15) — far under the
+/// RK4 truncation error.
+pub const TRIG_REFRESH: u32 = 16;
+
 /// A joint rate beyond which the state counts as diverged, rad/s.
 pub const DIVERGED_JOINT_RATE: f64 = 1.0e3;
 
@@ -480,6 +486,9 @@ pub struct Simulator {
     /// The plant at the current state (shared by the measured force and the
     /// first RK4 stage of the next period).
     point: PlantPoint,
+    /// Substeps since the state's trig was last evaluated directly (the
+    /// others shift it by angle sums, see [`TRIG_REFRESH`]).
+    trig_shifts: u32,
     /// Whether the actuators are ideal.
     ideal_actuator: bool,
     /// Whether `desired` belongs to this run (false after a reset).
@@ -524,6 +533,7 @@ impl Simulator {
             tau_applied: Vector3::zeros(),
             saturated: false,
             point,
+            trig_shifts: 0,
             ideal_actuator: cfg.actuator == ActuatorParams::default(),
             desired_valid: false,
             phi_sc: path.bucket_angle.sin_cos(),
@@ -546,6 +556,7 @@ impl Simulator {
         self.ctrl.reset();
         let tip = self.arm.tip(&self.q());
         self.soil.reset(&tip);
+        self.trig_shifts = 0;
         self.update_point(Trig::new(&self.q()));
         self.observe()
     }
@@ -821,7 +832,21 @@ impl Simulator {
                 cmd
             };
             self.acc.work += tau_mean.dot(&(q - q_before));
-            let trig = Trig::new(&q);
+            // The new state's trig: by angle sums from the last state's
+            // (as the RK4 stages get theirs), evaluated directly every
+            // TRIG_REFRESH substeps so rounding cannot accumulate.
+            self.trig_shifts += 1;
+            let shifted = if self.trig_shifts < TRIG_REFRESH {
+                self.point
+                    .trig
+                    .shifted(&(absolute(&q) - absolute(&q_before)))
+            } else {
+                None
+            };
+            let trig = shifted.unwrap_or_else(|| {
+                self.trig_shifts = 0;
+                Trig::new(&q)
+            });
             let tip = self.arm.tip_from(&trig);
             let m_before = self.soil.added_mass();
             let event = self.soil.after_substep(&tip);
