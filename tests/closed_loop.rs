@@ -15,6 +15,8 @@
 //! over a whole dig (the state's trig follows by angle sums between direct
 //! evaluations).
 
+mod common;
+use common::stability_poly_abs;
 use excav::integrate::rk4_amplification;
 use excav::{
     AnyController, Arm, ArmParams, ControllerKind, Error, Pd, RatchetSoil, Scenario, SimConfig,
@@ -224,20 +226,9 @@ fn mode_is_stable(m: f64, b: f64, k: f64, h: f64) -> bool {
         let w = (-disc).sqrt() / (2.0 * m);
         [(-b / (2.0 * m), w), (-b / (2.0 * m), -w)]
     };
-    roots.iter().all(|&(re, im)| {
-        let (zr, zi) = (re * h, im * h);
-        // Σ z^k / k!, k = 0..4.
-        let (mut sr, mut si, mut pr, mut pi, mut f) = (1.0, 0.0, 1.0, 0.0, 1.0);
-        for k in 1..=4 {
-            let (a, c) = (pr * zr - pi * zi, pr * zi + pi * zr);
-            pr = a;
-            pi = c;
-            f *= k as f64;
-            sr += pr / f;
-            si += pi / f;
-        }
-        sr.hypot(si) <= 1.0
-    })
+    roots
+        .iter()
+        .all(|&(re, im)| stability_poly_abs(re * h, im * h) <= 1.0)
 }
 
 #[test]

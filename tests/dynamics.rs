@@ -459,24 +459,56 @@ fn energy_drift(
 // 1e-8 leaves margin, while a non-conservative term in the dynamics would
 // show up at O(1e-3) or more.
 
-#[test]
-fn free_arm_without_gravity_conserves_kinetic_energy() {
-    let mut rng = SplitMix64(0x5eed_0008);
+/// Six trials from `seed`: per trial the arm `arm(trial, rng)`, the carried
+/// tip mass `tip_mass(rng)`, the start pose `q0(rng)` and rates of norm `rate`
+/// (drawn in that order) are integrated at step `h`; each must keep the
+/// relative energy drift below 1e-8.
+fn assert_energy_conserved(
+    seed: u64,
+    arm: impl Fn(usize, &mut SplitMix64) -> ArmParams,
+    tip_mass: impl Fn(&mut SplitMix64) -> [f64; 2],
+    q0: impl Fn(&mut SplitMix64) -> Vector3<f64>,
+    rate: f64,
+    h: f64,
+) {
+    let mut rng = SplitMix64(seed);
     for trial in 0..6 {
-        let mut p = if trial < 2 {
-            ArmParams::default()
-        } else {
-            rng.arm_params()
-        };
-        p.gravity = 0.0;
-        let q0 = rng.vec3(-std::f64::consts::PI, std::f64::consts::PI);
-        let qd0 = rng.vec3_norm(1.0);
-        let drift = energy_drift(p, [0.0, 0.0], q0, qd0, 1e-3);
+        let p = arm(trial, &mut rng);
+        let m = tip_mass(&mut rng);
+        let q = q0(&mut rng);
+        let qd = rng.vec3_norm(rate);
+        let drift = energy_drift(p, m, q, qd, h);
         assert!(
             drift < 1e-8,
             "trial {trial}: relative energy drift {drift:e}"
         );
     }
+}
+
+/// Table 2 for the first two trials, then random arms.
+fn table2_then_random(trial: usize, rng: &mut SplitMix64) -> ArmParams {
+    if trial < 2 {
+        ArmParams::default()
+    } else {
+        rng.arm_params()
+    }
+}
+
+fn no_tip_mass(_: &mut SplitMix64) -> [f64; 2] {
+    [0.0, 0.0]
+}
+
+fn any_pose(rng: &mut SplitMix64) -> Vector3<f64> {
+    rng.vec3(-std::f64::consts::PI, std::f64::consts::PI)
+}
+
+#[test]
+fn free_arm_without_gravity_conserves_kinetic_energy() {
+    let weightless = |trial, rng: &mut SplitMix64| ArmParams {
+        gravity: 0.0,
+        ..table2_then_random(trial, rng)
+    };
+    assert_energy_conserved(0x5eed_0008, weightless, no_tip_mass, any_pose, 1.0, 1e-3);
 }
 
 #[test]
@@ -485,21 +517,17 @@ fn free_arm_under_gravity_conserves_total_energy() {
     // whips the bucket to ~100 rad/s, where 1 ms is no longer a fine step
     // (see the note above), so the random poses are taken near hanging;
     // arbitrary poses are covered at a finer step below.
-    let mut rng = SplitMix64(0x5eed_0009);
-    for trial in 0..6 {
-        let p = if trial < 2 {
-            ArmParams::default()
-        } else {
-            rng.arm_params()
-        };
-        let q0 = Vector3::new(-std::f64::consts::FRAC_PI_2, 0.0, 0.0) + rng.vec3(-0.3, 0.3);
-        let qd0 = rng.vec3_norm(1.0);
-        let drift = energy_drift(p, [0.0, 0.0], q0, qd0, 1e-3);
-        assert!(
-            drift < 1e-8,
-            "trial {trial}: relative energy drift {drift:e}"
-        );
-    }
+    let near_hanging = |rng: &mut SplitMix64| {
+        Vector3::new(-std::f64::consts::FRAC_PI_2, 0.0, 0.0) + rng.vec3(-0.3, 0.3)
+    };
+    assert_energy_conserved(
+        0x5eed_0009,
+        table2_then_random,
+        no_tip_mass,
+        near_hanging,
+        1.0,
+        1e-3,
+    );
 }
 
 #[test]
@@ -508,21 +536,12 @@ fn arm_carrying_tip_mass_conserves_energy() {
     // J̇θ̇ term of the added mass. Table 3's 200 kg on a 0.2 m, 0.5 kg bucket
     // makes the light links whip when the arm passes near a singular pose, so
     // the rates are kept at digging scale (0.1 rad/s) and the step at 0.5 ms.
-    let mut rng = SplitMix64(0x5eed_000a);
-    for trial in 0..6 {
-        let p = ArmParams {
-            gravity: 0.0,
-            ..ArmParams::default()
-        };
-        let tip_mass = [200.0, rng.range(0.0, 50.0)];
-        let q0 = rng.vec3(-std::f64::consts::PI, std::f64::consts::PI);
-        let qd0 = rng.vec3_norm(0.1);
-        let drift = energy_drift(p, tip_mass, q0, qd0, 5e-4);
-        assert!(
-            drift < 1e-8,
-            "trial {trial}: relative energy drift {drift:e}"
-        );
-    }
+    let weightless_table2 = |_, _: &mut SplitMix64| ArmParams {
+        gravity: 0.0,
+        ..ArmParams::default()
+    };
+    let carried = |rng: &mut SplitMix64| [200.0, rng.range(0.0, 50.0)];
+    assert_energy_conserved(0x5eed_000a, weightless_table2, carried, any_pose, 0.1, 5e-4);
 }
 
 #[test]
@@ -530,19 +549,12 @@ fn free_fall_from_arbitrary_poses_conserves_total_energy() {
     // From arbitrary poses the arm falls and the bucket whips at up to
     // ~100 rad/s; at h = 0.125 ms, (ωh)⁶/72 per step keeps the drift near
     // 1e-10 (a halving of h cuts it ~50×, the signature of RK4's own error).
-    let mut rng = SplitMix64(0x5eed_000b);
-    for trial in 0..6 {
-        let p = if trial < 2 {
-            ArmParams::default()
-        } else {
-            rng.arm_params()
-        };
-        let q0 = rng.vec3(-std::f64::consts::PI, std::f64::consts::PI);
-        let qd0 = rng.vec3_norm(1.0);
-        let drift = energy_drift(p, [0.0, 0.0], q0, qd0, 1.25e-4);
-        assert!(
-            drift < 1e-8,
-            "trial {trial}: relative energy drift {drift:e}"
-        );
-    }
+    assert_energy_conserved(
+        0x5eed_000b,
+        table2_then_random,
+        no_tip_mass,
+        any_pose,
+        1.0,
+        1.25e-4,
+    );
 }

@@ -8,7 +8,7 @@
 //! of `Rk4::step` on the test equation x' = λx.
 
 mod common;
-use common::SplitMix64;
+use common::{SplitMix64, stability_poly_abs};
 use excav::integrate::rk4_amplification;
 use excav::{Arm, ArmParams, Rk4};
 use nalgebra::{SVector, Vector2, Vector3};
@@ -116,22 +116,6 @@ fn free_arm_converges_at_fourth_order_to_a_fine_reference() {
         "errors {errors:?} too small to measure an order"
     );
     assert_fourth_order("free arm", &errors);
-}
-
-/// R(z) = 1 + z + z²/2 + z³/6 + z⁴/24 by plain complex arithmetic, |R|.
-fn stability_poly_abs(re: f64, im: f64) -> f64 {
-    let (mut sum_re, mut sum_im) = (1.0, 0.0);
-    let (mut pow_re, mut pow_im) = (1.0, 0.0);
-    let mut fact = 1.0;
-    for k in 1..=4 {
-        let (a, b) = (pow_re * re - pow_im * im, pow_re * im + pow_im * re);
-        pow_re = a;
-        pow_im = b;
-        fact *= k as f64;
-        sum_re += pow_re / fact;
-        sum_im += pow_im / fact;
-    }
-    sum_re.hypot(sum_im)
 }
 
 /// Bisection for a sign change of `f` in [a, b].

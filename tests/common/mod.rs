@@ -59,3 +59,20 @@ impl SplitMix64 {
         }
     }
 }
+
+/// RK4's stability function R(z) = 1 + z + z²/2 + z³/6 + z⁴/24 by plain complex
+/// arithmetic (independent of the core's `rk4_amplification`), |R| at z = re + i·im.
+pub fn stability_poly_abs(re: f64, im: f64) -> f64 {
+    let (mut sum_re, mut sum_im) = (1.0, 0.0);
+    let (mut pow_re, mut pow_im) = (1.0, 0.0);
+    let mut fact = 1.0;
+    for k in 1..=4 {
+        let (a, b) = (pow_re * re - pow_im * im, pow_re * im + pow_im * re);
+        pow_re = a;
+        pow_im = b;
+        fact *= k as f64;
+        sum_re += pow_re / fact;
+        sum_im += pow_im / fact;
+    }
+    sum_re.hypot(sum_im)
+}

@@ -686,7 +686,9 @@ def test_two_python_threads_sweep_in_parallel(short):
     assert a0 < b1 and b0 < a1, "the two sweeps did not overlap"
 
 
-def test_ctrl_c_interrupts_a_long_sweep_within_a_second(short):
+def _sigint_soon() -> dict:
+    """Sends this process SIGINT from another thread in 0.3 s; the returned
+    dict gets the monotonic time it was sent under "t"."""
     if threading.current_thread() is not threading.main_thread():
         pytest.skip("signals reach the main thread only")
     fired = {}
@@ -697,6 +699,11 @@ def test_ctrl_c_interrupts_a_long_sweep_within_a_second(short):
         os.kill(os.getpid(), signal.SIGINT)
 
     threading.Thread(target=interrupt, daemon=True).start()
+    return fired
+
+
+def test_ctrl_c_interrupts_a_long_sweep_within_a_second(short):
+    fired = _sigint_soon()
     with pytest.raises(KeyboardInterrupt):
         excav.sweep(short, samples=1_000_000, seed=1, threads=2)
     late = time.monotonic() - fired["t"]
@@ -704,17 +711,8 @@ def test_ctrl_c_interrupts_a_long_sweep_within_a_second(short):
 
 
 def test_ctrl_c_interrupts_long_stepping(short):
-    if threading.current_thread() is not threading.main_thread():
-        pytest.skip("signals reach the main thread only")
     sim = excav.Simulator(short.with_({"path.duration": 1e5}), controller="pd")
-    fired = {}
-
-    def interrupt():
-        time.sleep(0.3)
-        fired["t"] = time.monotonic()
-        os.kill(os.getpid(), signal.SIGINT)
-
-    threading.Thread(target=interrupt, daemon=True).start()
+    fired = _sigint_soon()
     with pytest.raises(KeyboardInterrupt):
         sim.step(10**9)
     assert time.monotonic() - fired["t"] < 1.5

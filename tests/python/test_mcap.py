@@ -22,6 +22,8 @@ import jsonschema
 import pytest
 from mcap.reader import make_reader
 from referencing import Registry, Resource
+
+from conftest import _find_binary
 from referencing.jsonschema import DRAFT202012
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -41,13 +43,11 @@ SHORT = ["--set", "path.duration=3", "--set", "path.hold=0.5"]
 
 
 def _binary() -> Path:
-    env = os.environ.get("EXCAV_BIN")
-    if env:
-        return Path(env)
-    for p in (ROOT / "target" / "release" / "excav", ROOT / "target" / "debug" / "excav"):
-        if p.is_file():
-            return p
-    pytest.fail("no excav binary: run `cargo build --release -p excav-cli` or set EXCAV_BIN")
+    # Unlike the conftest fixture (which skips), the MCAP checks must run.
+    p = _find_binary()
+    if p is None:
+        pytest.fail("no excav binary: run `cargo build --release -p excav-cli` or set EXCAV_BIN")
+    return p
 
 
 def _schema_dir() -> Path:

@@ -491,8 +491,6 @@ pub struct Simulator {
     trig_shifts: u32,
     /// Whether the actuators are ideal.
     ideal_actuator: bool,
-    /// Whether `desired` belongs to this run (false after a reset).
-    desired_valid: bool,
     /// (sin, cos) of the path's bucket angle.
     phi_sc: (f64, f64),
 }
@@ -535,7 +533,6 @@ impl Simulator {
             point,
             trig_shifts: 0,
             ideal_actuator: cfg.actuator == ActuatorParams::default(),
-            desired_valid: false,
             phi_sc: path.bucket_angle.sin_cos(),
         };
         sim.reset()?;
@@ -552,7 +549,8 @@ impl Simulator {
         self.sensor.reset();
         self.tau_applied = Vector3::zeros();
         self.saturated = false;
-        self.desired_valid = false;
+        // No desired point yet: NaN compares unequal, so step 0 solves its IK.
+        self.desired.tip = Vector2::repeat(f64::NAN);
         self.ctrl.reset();
         let tip = self.arm.tip(&self.q());
         self.soil.reset(&tip);
@@ -687,8 +685,7 @@ impl Simulator {
         };
         // The same desired point as the last step (a hold): the same IK.
         let tracks = self.ctrl.tracks_desired_angles();
-        let same = self.desired_valid
-            && self.desired.tip == p.pos
+        let same = self.desired.tip == p.pos
             && self.desired.tip_vel == p.vel
             && (!tracks || !self.desired.q[0].is_nan());
         if !same {
@@ -709,7 +706,6 @@ impl Simulator {
                 },
                 qd: qd_des,
             };
-            self.desired_valid = true;
         }
         // `self.point` holds the plant at the current state.
         let act = &self.cfg.actuator;

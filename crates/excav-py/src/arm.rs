@@ -45,6 +45,22 @@ fn list2(v: &Vector2<f64>) -> Vec<f64> {
     vec![v[0], v[1]]
 }
 
+impl PyArm {
+    /// Converts the joint state (q, q̇) from Python, then runs `f` on the
+    /// core arm with the GIL released.
+    fn at_state<T: Send>(
+        &self,
+        py: Python<'_>,
+        q: &Bound<'_, PyAny>,
+        qd: &Bound<'_, PyAny>,
+        f: impl FnOnce(&Arm, &Vector3<f64>, &Vector3<f64>) -> T + Send,
+    ) -> PyResult<T> {
+        let (q, qd) = (q3(q)?, qd3(qd)?);
+        let arm = &self.inner;
+        Ok(py.detach(|| f(arm, &q, &qd)))
+    }
+}
+
 #[pymethods]
 impl PyArm {
     /// Builds an arm; every argument is keyword-only and defaults to Table 2:
@@ -159,9 +175,7 @@ impl PyArm {
         q: &Bound<'_, PyAny>,
         qd: &Bound<'_, PyAny>,
     ) -> PyResult<Vec<f64>> {
-        let (q, qd) = (q3(q)?, qd3(qd)?);
-        let arm = &self.inner;
-        Ok(list3(&py.detach(|| arm.coriolis(&q, &qd))))
+        self.at_state(py, q, qd, |a, q, qd| list3(&a.coriolis(q, qd)))
     }
 
     /// The Coriolis matrix C(θ, θ̇) (Christoffel form, Ṁ − 2C skew), 3×3 (N·m·s).
@@ -171,9 +185,7 @@ impl PyArm {
         q: &Bound<'_, PyAny>,
         qd: &Bound<'_, PyAny>,
     ) -> PyResult<Vec<Vec<f64>>> {
-        let (q, qd) = (q3(q)?, qd3(qd)?);
-        let arm = &self.inner;
-        Ok(rows(&py.detach(|| arm.coriolis_matrix(&q, &qd))))
+        self.at_state(py, q, qd, |a, q, qd| rows(&a.coriolis_matrix(q, qd)))
     }
 
     /// Gravity torques G(θ) at q (N·m).
@@ -190,9 +202,7 @@ impl PyArm {
         q: &Bound<'_, PyAny>,
         qd: &Bound<'_, PyAny>,
     ) -> PyResult<Vec<f64>> {
-        let (q, qd) = (q3(q)?, qd3(qd)?);
-        let arm = &self.inner;
-        Ok(list2(&py.detach(|| arm.jdot_qdot(&q, &qd))))
+        self.at_state(py, q, qd, |a, q, qd| list2(&a.jdot_qdot(q, qd)))
     }
 
     /// Kinetic energy ½ θ̇ᵀ M θ̇ (J).
@@ -202,9 +212,7 @@ impl PyArm {
         q: &Bound<'_, PyAny>,
         qd: &Bound<'_, PyAny>,
     ) -> PyResult<f64> {
-        let (q, qd) = (q3(q)?, qd3(qd)?);
-        let arm = &self.inner;
-        Ok(py.detach(|| arm.kinetic_energy(&q, &qd)))
+        self.at_state(py, q, qd, |a, q, qd| a.kinetic_energy(q, qd))
     }
 
     /// Potential energy (J; zero with every link horizontal).
