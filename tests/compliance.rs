@@ -5,6 +5,7 @@
 //! and the adaptive controller holds its target compliance over a 16× range of
 //! soil stiffness — which a frozen (non-adaptive) version does not.
 
+use excav::arm::Trig;
 use excav::control::{
     Adaptive, AdaptiveParams, Compliance, ComplianceParams, ControlInput, ControlOutput,
     Controller, Desired, ForceFilter, PdParams,
@@ -44,12 +45,21 @@ fn compliance_without_force_equals_pd_bit_for_bit() {
     }
 }
 
-fn input<'a>(arm: &'a Arm, des: &'a Desired, force: Vector2<f64>, k: u64) -> ControlInput<'a> {
+/// The controller's input with the arm at rest at the desired pose (`trig`
+/// its absolute angles' sines and cosines).
+fn input<'a>(
+    arm: &'a Arm,
+    des: &'a Desired,
+    trig: &'a Trig,
+    force: Vector2<f64>,
+    k: u64,
+) -> ControlInput<'a> {
     ControlInput {
         t: k as f64 * 1e-3,
         step: k,
         q: des.q,
         qd: des.qd,
+        trig,
         force,
         desired: des,
         arm,
@@ -65,6 +75,9 @@ fn start_desired(arm: &Arm) -> Desired {
         bucket_angle: phi,
         bucket_sin_cos: phi.sin_cos(),
         q: arm.ik(1.0, -0.15, phi, Elbow::Up).unwrap(),
+        ik: arm
+            .ik_solve(1.0, -0.15, phi, phi.sin_cos(), Elbow::Up)
+            .unwrap(),
         qd: Default::default(),
     }
 }
@@ -73,6 +86,7 @@ fn start_desired(arm: &Arm) -> Desired {
 fn constant_push_backs_off_along_the_push_and_settles() {
     let arm = Arm::default();
     let des = start_desired(&arm);
+    let trig = Trig::new(&des.q);
     let p = ComplianceParams::default();
     let mut c = Compliance::new(&PdParams::default(), &p, 1e-3);
     // The bucket pushes the soil toward -x (cutting) and -y (down).
@@ -80,7 +94,7 @@ fn constant_push_backs_off_along_the_push_and_settles() {
     let mut out = ControlOutput::default();
     let mut prev_dev = Vector2::zeros();
     for k in 0..5000 {
-        c.update(&input(&arm, &des, f, k), &mut out).unwrap();
+        c.update(&input(&arm, &des, &trig, f, k), &mut out).unwrap();
         let dev = out.tip_cmd - des.tip;
         // Backs off: the command moves opposite to the push, monotonically, never beyond the limit.
         assert!(dev[0] >= 0.0 && dev[1] >= 0.0, "step {k}: {dev:?}");

@@ -296,3 +296,122 @@ fn ik_refuses_unreachable_points() {
         assert!(arm.ik(f64::NAN, 0.0, 0.0, Elbow::Up).is_err());
     }
 }
+
+#[test]
+fn angle_errors_are_the_ik_angles_less_the_pose_without_wrapping() {
+    // θ_c − θ by angle differences against the pose the IK came from: it is
+    // the perturbation δ itself (up to the IK's rounding), and exactly what
+    // `angles() − q` gives (no 2π jump) whenever it answers; it declines
+    // only when an absolute-angle difference exceeds atan(7/16) or the pose
+    // is near atan2's branch cut.
+    use excav::arm::Trig;
+    let mut rng = SplitMix64(0x6b1_0009);
+    let (mut answered, mut declined) = (0, 0);
+    for trial in 0..4000 {
+        let arm = rng.arm(trial);
+        let q = rng.vec3(-PI, PI);
+        let scale = [0.001, 0.05, 0.6][trial % 3];
+        let q_c = q + rng.vec3(-scale, scale);
+        if q_c[1].sin().abs() < 0.05 {
+            continue; // near-stretched: the branches merge
+        }
+        let elbow = if elbow_side(&arm, &q_c) > 0.0 {
+            Elbow::Up
+        } else {
+            Elbow::Down
+        };
+        let tip = arm.tip(&q_c);
+        let phi = q_c[0] + q_c[1] + q_c[2];
+        let sol = arm
+            .ik_solve(tip[0], tip[1], phi, phi.sin_cos(), elbow)
+            .unwrap();
+        let abs_diff = |k: usize| wrap(q_c.rows(0, k + 1).sum() - q.rows(0, k + 1).sum());
+        match sol.angle_errors(&q, &Trig::new(&q)) {
+            Some(e) => {
+                answered += 1;
+                let via_atan2 = sol.angles() - q;
+                assert!(
+                    (e - via_atan2).amax() < 1e-14,
+                    "trial {trial}: {e} vs angles() − q = {via_atan2}"
+                );
+                for i in 0..3 {
+                    assert!(
+                        (e[i] - wrap(q_c[i] - q[i])).abs() < 1e-9,
+                        "trial {trial}: error {e} for δ = {}",
+                        q_c - q
+                    );
+                }
+            }
+            None => {
+                declined += 1;
+                let big = (0..2).any(|k| abs_diff(k).abs() > (7.0f64 / 16.0).atan() - 1e-9);
+                let cut = (0..2).any(|i| (q[i] + wrap(q_c[i] - q[i])).abs() > PI - 1e-6);
+                assert!(
+                    big || cut,
+                    "trial {trial}: declined at q = {q}, q_c = {q_c}"
+                );
+            }
+        }
+    }
+    // Most small perturbations are answered; the large ones and the poses
+    // near the cut exercise the fallback.
+    assert!(
+        answered > 2000 && declined > 200,
+        "{answered} answered, {declined} declined"
+    );
+}
+
+#[test]
+fn ik_rates_are_the_derivative_of_ik_along_the_velocity() {
+    // θ̇ = rates(v) against differences of ik(x + s v) in s, and the tip
+    // velocity J θ̇ = v with the bucket angle held (Σ θ̇ = 0).
+    let mut rng = SplitMix64(0x6b1_000a);
+    let mut checked = 0;
+    for trial in 0..1000 {
+        let arm = rng.arm(trial);
+        let q = rng.vec3(-PI, PI);
+        // Away from the stretched and folded elbow, where the rates and
+        // their curvature blow up (the five-point truncation ~ ε⁴ θ⁽⁵⁾).
+        if q[1].sin().abs() < 0.3 {
+            continue;
+        }
+        let elbow = if elbow_side(&arm, &q) > 0.0 {
+            Elbow::Up
+        } else {
+            Elbow::Down
+        };
+        let tip = arm.tip(&q);
+        let phi = q[0] + q[1] + q[2];
+        let v = rng.vec2(-1.0, 1.0);
+        let sol = arm
+            .ik_solve(tip[0], tip[1], phi, phi.sin_cos(), elbow)
+            .unwrap();
+        let qd = sol.rates(v[0], v[1]).unwrap();
+        let at = |s: f64| {
+            let p = tip + v * s;
+            let a = arm.ik(p[0], p[1], phi, elbow).unwrap();
+            Vector2::new(wrap(a[0] - q[0]), wrap(a[1] - q[1]))
+        };
+        let fd = d1(at, 1e-4);
+        let scale = 1.0 + qd.amax();
+        assert!(
+            (Vector2::new(qd[0], qd[1]) - fd).amax() < 1e-8 * scale,
+            "trial {trial}: rates {qd} vs differences {fd}"
+        );
+        assert!((qd[0] + qd[1] + qd[2]).abs() < 1e-12 * scale);
+        let tip_vel = arm.jacobian(&q) * qd;
+        assert!(
+            (tip_vel - v).amax() < 1e-11 * scale,
+            "trial {trial}: J θ̇ = {tip_vel}, v = {v}"
+        );
+        checked += 1;
+    }
+    assert!(checked > 500, "{checked}");
+    // The stretched elbow has no rates.
+    let arm = Arm::default();
+    let [l1, l2, l3] = arm.lengths();
+    let sol = arm
+        .ik_solve(l1 + l2 + l3, 0.0, 0.0, (0.0, 1.0), Elbow::Up)
+        .unwrap();
+    assert!(sol.rates(0.1, 0.0).is_none());
+}

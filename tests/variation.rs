@@ -37,37 +37,44 @@ fn defaults_reproduce_the_earlier_builds() {
     // angle sums, one factorisation per state, one-division atan2 and a
     // single atan2 for θ1 in the IK, sech from one exp, the filter rate from
     // F̂_{k−1}, the end-of-step trig by angle sums between direct
-    // evaluations), which moved the dig by rounding only (≤ 1e-13 relative
+    // evaluations; then the PD's angle errors by angle differences, Eq. 7
+    // inverted at the end-of-step state, the IK rates with one division, an
+    // inlined exp), which moved the dig by rounding only (≤ 1e-13 relative
     // after 70 s).
     let mut sc = Scenario::paper_moving();
     sc.controller = ControllerKind::Pd;
     let r = last_record(&sc);
-    golden("q1", r.q[0], 1.4175352799275034, 1.4175352799275045);
-    golden("q2", r.q[1], -2.5862150511318447, -2.5862150511318447);
-    golden("q3", r.q[2], -0.32450582464484173, -0.3245058246448421);
-    golden("qd1", r.qd[0], 1.2955486032686516e-7, 1.295548605167632e-7);
-    golden("tip_x", r.tip[0], 0.5595352745139341, 0.5595352745139341);
-    golden("tip_y", r.tip[1], -0.13135416914829956, -0.131354169148299);
-    golden("f_x", r.force[0], -42.59129785922312, -42.59129785922232);
-    golden("f_y", r.force[1], -18.362257506055887, -18.362257506058672);
-    golden("env_x", r.env[0], 0.5950271099541172, 0.5950271099541184);
+    golden("q1", r.q[0], 1.4175352799275034, 1.4175352799275038);
+    golden("q2", r.q[1], -2.5862150511318447, -2.586215051131845);
+    golden("q3", r.q[2], -0.32450582464484173, -0.3245058246448425);
+    golden("qd1", r.qd[0], 1.2955486032686516e-7, 1.2955486027059361e-7);
+    golden("tip_x", r.tip[0], 0.5595352745139341, 0.5595352745139336);
+    golden(
+        "tip_y",
+        r.tip[1],
+        -0.13135416914829956,
+        -0.13135416914829956,
+    );
+    golden("f_x", r.force[0], -42.59129785922312, -42.591297859222166);
+    golden("f_y", r.force[1], -18.362257506055887, -18.362257506057375);
+    golden("env_x", r.env[0], 0.5950271099541172, 0.5950271099541172);
     assert_eq!(r.failures, 7);
     sc.controller = ControllerKind::Compliance;
     let r = last_record(&sc);
-    golden("q1", r.q[0], 1.3386578360203851, 1.338657836020385);
-    golden("tip_y", r.tip[1], -0.1480274572321345, -0.14802745723213426);
-    golden("f_x", r.force[0], -64.98693250746453, -64.98693250746479);
+    golden("q1", r.q[0], 1.3386578360203851, 1.3386578360203851);
+    golden("tip_y", r.tip[1], -0.1480274572321345, -0.14802745723213437);
+    golden("f_x", r.force[0], -64.98693250746453, -64.9869325074643);
     golden(
         "x_f",
         r.ctrl.accommodation[0],
         -0.05634211813354831,
-        -0.05634211813354891,
+        -0.05634211813354859,
     );
     golden(
         "y_f",
         r.ctrl.accommodation[1],
         0.016571883210102577,
-        0.01657188321010286,
+        0.016571883210102896,
     );
 }
 

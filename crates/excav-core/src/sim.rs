@@ -23,7 +23,7 @@
 
 use crate::actuator::ActuatorParams;
 use crate::arm::{
-    Accel, Arm, ArmEval, Elbow, Trig, absolute, effective_tip_mass, joint_from_absolute,
+    Accel, AccelInv, Arm, ArmEval, Elbow, Trig, absolute, effective_tip_mass, joint_from_absolute,
 };
 use crate::control::{
     AnyController, ControlInput, ControlOutput, Controller, Desired, ForceFilter, LevelTrench,
@@ -244,6 +244,9 @@ struct PlantPoint {
     m: Vector2<f64>,
     /// Eq. 7 factored; `None` on a numerical breakdown.
     accel: Option<Accel>,
+    /// Eq. 7 inverted, at the states whose acceleration is wanted twice
+    /// (the measured force and RK4 stage 1, [`PlantPoint::inverted`]).
+    inv: Option<AccelInv>,
 }
 
 impl PlantPoint {
@@ -263,14 +266,35 @@ impl PlantPoint {
             f,
             m,
             accel,
+            inv: None,
+        }
+    }
+
+    /// This point with Eq. 7 inverted: its two accelerations (under the
+    /// held torque for F_c and the new command for stage 1) are then short
+    /// products, off the chain from the force through the controller to
+    /// the next step.
+    #[inline]
+    fn inverted(mut self) -> Self {
+        self.inv = self.accel.as_ref().map(Accel::inverted);
+        self
+    }
+
+    /// φ̈ under the net joint torque `tau`, rad/s²; `None` on a breakdown.
+    #[inline(always)]
+    fn phi_accel(&self, tau: &Vector3<f64>) -> Option<Vector3<f64>> {
+        match (&self.inv, &self.accel) {
+            (Some(i), _) => Some(i.phi_accel(tau)),
+            (None, Some(a)) => Some(a.phi_accel(tau)),
+            (None, None) => None,
         }
     }
 
     /// dx/dt = [θ̇; θ̈] under the net joint torque `tau` (NaN on a breakdown).
     #[inline]
     fn derivative(&self, tau: &Vector3<f64>, qd: &Vector3<f64>, dxdt: &mut State) {
-        let qdd = match &self.accel {
-            Some(a) => joint_from_absolute(&a.phi_accel(tau)),
+        let qdd = match self.phi_accel(tau) {
+            Some(pdd) => joint_from_absolute(&pdd),
             None => Vector3::repeat(f64::NAN),
         };
         dxdt.fixed_rows_mut::<3>(0).copy_from(qd);
@@ -284,7 +308,7 @@ impl PlantPoint {
         if self.m == Vector2::zeros() {
             return Some((self.f, self.f));
         }
-        let pdd = self.accel.as_ref()?.phi_accel(tau);
+        let pdd = self.phi_accel(tau)?;
         let acc = self.jac_phi * pdd + self.jdot_qdot;
         Some((self.m.component_mul(&acc) + self.f, self.f))
     }
@@ -300,7 +324,7 @@ struct PlantRhs<'a, S: SoilModel> {
     cmd: Vector3<f64>,
     /// Start of the control period, s.
     t0: f64,
-    act: ActuatorParams,
+    act: &'a ActuatorParams,
     /// Whether the actuators are ideal (τ = the held command at every stage).
     ideal: bool,
     /// Absolute angles at the start of the RK4 step, rad, and their trig:
@@ -353,7 +377,7 @@ pub fn plant_rk4_step<S: SoilModel>(
         tau0: *tau,
         cmd: *tau,
         t0: 0.0,
-        act: ActuatorParams::default(),
+        act: &ActuatorParams::default(),
         ideal: true,
         phi0: absolute(&q),
         trig0: Trig::new(&q),
@@ -474,7 +498,7 @@ pub struct Simulator {
     tau_prev: Vector3<f64>,
     k: u64,
     desired: Desired,
-    out: ControlOutput,
+    /// The record of the current step; its `ctrl` is the controller's output.
     rec: StepRecord,
     acc: MetricsAcc,
     metric_filter: ForceFilter,
@@ -523,7 +547,6 @@ impl Simulator {
             tau_prev: Vector3::zeros(),
             k: 0,
             desired: Desired::default(),
-            out: ControlOutput::default(),
             rec: StepRecord::default(),
             acc: MetricsAcc::default(),
             metric_filter: ForceFilter::new(cfg.metric_tau_f, cfg.dt),
@@ -612,7 +635,6 @@ impl Simulator {
         }
         let (tau, hit) = self.cfg.actuator.saturate(&tau);
         self.ctrl.set_external_torque(tau);
-        self.out.tau = tau;
         self.saturated = hit;
         self.rec.tau = tau;
         self.rec.ctrl.tau = tau;
@@ -665,7 +687,7 @@ impl Simulator {
     /// Evaluates the plant at the current state (pose trig `trig`) and soil mode.
     #[inline]
     fn update_point(&mut self, trig: Trig) {
-        self.point = PlantPoint::new(&self.arm, &self.soil, trig, &self.qd());
+        self.point = PlantPoint::new(&self.arm, &self.soil, trig, &self.qd()).inverted();
     }
 
     /// Computes the desired motion, measured force and command at the current
@@ -704,6 +726,7 @@ impl Simulator {
                 } else {
                     Vector3::repeat(f64::NAN)
                 },
+                ik: sol,
                 qd: qd_des,
             };
         }
@@ -727,18 +750,21 @@ impl Simulator {
             step,
             q,
             qd,
+            trig: &self.point.trig,
             force: force_sensor,
             desired: &self.desired,
             arm: &self.arm,
             elbow: self.cfg.elbow,
         };
-        self.ctrl.update(&input, &mut self.out)?;
+        // The controller writes its output straight into the record.
+        let out = &mut self.rec.ctrl;
+        self.ctrl.update(&input, out)?;
         if !self.ideal_actuator {
-            let (tau_sat, hit) = self.cfg.actuator.saturate(&self.out.tau);
-            self.out.tau = tau_sat;
+            let (tau_sat, hit) = self.cfg.actuator.saturate(&out.tau);
+            out.tau = tau_sat;
             self.saturated = hit;
         }
-        if !self.out.tau.iter().all(|v| v.is_finite()) {
+        if !out.tau.iter().all(|v| v.is_finite()) {
             return Err(Error::Diverged { t, step });
         }
         let tip = self.point.tip;
@@ -748,16 +774,15 @@ impl Simulator {
         r.t = t;
         r.q = q;
         r.qd = qd;
-        r.tau = self.out.tau;
+        r.tau = r.ctrl.tau;
         r.tip = tip;
         r.tip_des = p.pos;
-        r.tip_cmd = self.out.tip_cmd;
+        r.tip_cmd = r.ctrl.tip_cmd;
         r.force = force;
         r.force_sensor = force_sensor;
         r.force_bk = force_bk;
         r.env = self.soil.setpoint();
         r.depth_err = depth_err;
-        r.ctrl = self.out;
         r.in_soil = self.soil.in_soil();
         r.failures = self.soil.failures();
         let (fhat, _) = self.metric_filter.update(&force);
@@ -773,8 +798,8 @@ impl Simulator {
         a.final_x = (tip[0] - p.pos[0]).abs();
         a.peak[0] = a.peak[0].max(force[0].abs());
         a.peak[1] = a.peak[1].max(force[1].abs());
-        a.max_xf[0] = a.max_xf[0].max(self.out.accommodation[0].abs());
-        a.max_xf[1] = a.max_xf[1].max(self.out.accommodation[1].abs());
+        a.max_xf[0] = a.max_xf[0].max(r.ctrl.accommodation[0].abs());
+        a.max_xf[1] = a.max_xf[1].max(r.ctrl.accommodation[1].abs());
         a.t = t;
         Ok(())
     }
@@ -782,9 +807,9 @@ impl Simulator {
     /// Advances one control period (integrating the plant with the torque of
     /// the current record), then observes the new step. Allocates nothing.
     pub fn step(&mut self) -> Result<&StepRecord> {
-        let cmd = self.out.tau;
+        let cmd = self.rec.ctrl.tau;
         let tau0 = self.tau_applied;
-        let act = self.cfg.actuator;
+        let act = &self.cfg.actuator;
         let n = self.cfg.substeps;
         let h = self.cfg.dt / n as f64;
         let t0 = self.time();
@@ -792,7 +817,7 @@ impl Simulator {
             let q_before = self.q();
             let elapsed = s as f64 * h;
             {
-                let rhs = PlantRhs {
+                let mut rhs = PlantRhs {
                     arm: &self.arm,
                     soil: &self.soil,
                     tau0,
@@ -808,13 +833,14 @@ impl Simulator {
                 let qd = self.qd();
                 let tau = rhs.torque(t0 + elapsed, &qd);
                 self.point.derivative(&tau, &qd, &mut k1);
-                let mut rhs = rhs;
                 self.rk4
                     .step_with_k1(&mut rhs, t0 + elapsed, h, &mut self.x, &k1);
             }
             let q = self.q();
             let qd = self.qd();
-            if !self.x.iter().all(|v| v.is_finite()) || qd.amax() > DIVERGED_JOINT_RATE {
+            // Finite angles, and rates within the divergence bound (NaN fails too).
+            let bound = |v: &f64| v.abs() <= DIVERGED_JOINT_RATE;
+            if !(q.iter().all(|v| v.is_finite()) && qd.iter().all(bound)) {
                 return Err(Error::Diverged {
                     t: t0 + (s + 1) as f64 * h,
                     step: self.k,
@@ -853,7 +879,7 @@ impl Simulator {
                 let qd_plus = mass_change_impact(&self.arm, &q, &qd, &m_before, &m_after);
                 self.x.fixed_rows_mut::<3>(3).copy_from(&qd_plus);
             }
-            self.update_point(trig);
+            self.point = PlantPoint::new(&self.arm, &self.soil, trig, &self.qd()).inverted();
             if self.soil.blocked() {
                 self.acc.blocked += h;
             }

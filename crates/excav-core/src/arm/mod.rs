@@ -104,7 +104,8 @@ impl Trig {
     /// larger change (a joint faster than about 4 rad/s at h = 1 ms).
     #[inline]
     pub fn shifted(&self, d: &Vector3<f64>) -> Option<Self> {
-        if !(d.amax() <= Self::SHIFT_MAX) {
+        let m = Self::SHIFT_MAX;
+        if !(d[0].abs() <= m && d[1].abs() <= m && d[2].abs() <= m) {
             return None;
         }
         let mut out = *self;
@@ -157,25 +158,19 @@ pub struct ArmEval {
     pub jdot_qdot: Vector2<f64>,
 }
 
-/// A closed-form IK solution: the sines and cosines of φ1, φ2 and θ2 (for
-/// [`IkSolution::rates`]); the joint angles themselves, which take two atan2,
-/// from [`IkSolution::angles`].
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// A closed-form IK solution, kept as the wrist point and the elbow angle's
+/// cosine and sine: the joint angles, which take two atan2, from
+/// [`IkSolution::angles`]; their differences from a measured pose, without
+/// any atan2, from [`IkSolution::angle_errors`]; the rates from
+/// [`IkSolution::rates`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct IkSolution {
-    /// cos φ1.
-    pub c1: f64,
-    /// sin φ1.
-    pub s1: f64,
-    /// cos φ2 = cos(θ1 + θ2).
-    pub c12: f64,
-    /// sin φ2.
-    pub s12: f64,
-    /// cos θ2, sin θ2.
+    /// The wrist point w = tip − l3 (cos φ3, sin φ3), m.
+    wx: f64,
+    wy: f64,
+    /// cos θ2, sin θ2 (its sign the elbow branch's).
     c2: f64,
     s2: f64,
-    /// d² (cos θ1, sin θ1), d the shoulder–wrist distance, m².
-    wk: f64,
-    wxk: f64,
     /// The bucket's absolute angle φ3, rad.
     phi: f64,
     l1: f64,
@@ -183,29 +178,96 @@ pub struct IkSolution {
 }
 
 impl IkSolution {
+    /// The wrist point (x, y), m.
+    #[inline]
+    pub fn wrist(&self) -> (f64, f64) {
+        (self.wx, self.wy)
+    }
+
+    /// d² (cos θ1, sin θ1), d = |w|: θ1 is the wrist direction less the
+    /// elbow offset k = (l1 + l2 cos θ2, l2 sin θ2), and |k| = |w|.
+    #[inline(always)]
+    fn d2_cos_sin_th1(&self) -> (f64, f64) {
+        let k1 = self.l1 + self.l2 * self.c2;
+        let k2 = self.l2 * self.s2;
+        (self.wx * k1 + self.wy * k2, self.wy * k1 - self.wx * k2)
+    }
+
     /// The joint angles, rad: θ2 = atan2(sin θ2, cos θ2), θ1 by one atan2 of
     /// the angle difference (the wrist direction less the elbow offset),
     /// θ3 = φ3 − θ1 − θ2.
     #[inline]
     pub fn angles(&self) -> Vector3<f64> {
+        let (wk, wxk) = self.d2_cos_sin_th1();
         let th2 = sincos::atan2(self.s2, self.c2);
-        let th1 = sincos::atan2(self.wxk, self.wk);
+        let th1 = sincos::atan2(wxk, wk);
         Vector3::new(th1, th2, self.phi - th1 - th2)
+    }
+
+    /// The joint-angle errors θ_c − θ of this solution from the measured
+    /// pose `q`, whose absolute angles φ have sines and cosines `trig`, rad
+    /// — what [`IkSolution::angles`] − `q` gives, without atan2: the
+    /// absolute-angle differences φ_c,k − φ_k come from the angle-difference
+    /// identities, as atan(sin/cos) by fdlibm's kernel ([`sincos::atan_kernel`]).
+    ///
+    /// `None` (use `angles() − q`) when an absolute-angle difference exceeds
+    /// atan(7/16) ≈ 23.6°, or when θ_c1 = θ1 + error or θ_c2 would leave
+    /// (−π, π) (there `angles()`, atan2's principal values, lie 2π away).
+    #[inline(always)]
+    pub fn angle_errors(&self, q: &Vector3<f64>, trig: &Trig) -> Option<Vector3<f64>> {
+        let (wx, wy, c2, s2, l1, l2) = (self.wx, self.wy, self.c2, self.s2, self.l1, self.l2);
+        // The wrist w against each measured link direction u_k = e^{iφ_k}:
+        // w e^{−iφ_k} = (w·u_k, u_k × w) =: (b_k, a_k).
+        let dir = |k: usize| {
+            let (c, s) = (trig.c[k], trig.s[k]);
+            (wx * c + wy * s, wy * c - wx * s)
+        };
+        let (b1, a1) = dir(0);
+        let (b2, a2) = dir(1);
+        // In complex numbers, with k = (l1 + l2 cos θ2, l2 sin θ2) the elbow
+        // offset (|k| = |w| = d):
+        //   d² e^{iφ1_c} = (k1 − i k2) w,   d² e^{iφ2_c} = (K + i L) w,
+        // K = l1 cos θ2 + l2, L = l1 sin θ2; times e^{−iφ_k} these are
+        // d² (cos, sin) of φ_c,k − φ_k. Sin θ2 enters last, so after its
+        // square root the chain is one product and a sum.
+        let (k1, big_k) = (l1 + l2 * c2, l1 * c2 + l2);
+        let (m1, n1) = (k1 * b1 + s2 * (l2 * a1), k1 * a1 - s2 * (l2 * b1));
+        let (m2, n2) = (big_k * b2 - s2 * (l1 * a2), big_k * a2 + s2 * (l1 * b2));
+        let lim = sincos::ATAN_KERNEL_MAX;
+        if !(n1.abs() <= lim * m1 && n2.abs() <= lim * m2) {
+            return None;
+        }
+        let e1 = sincos::atan_kernel(n1 / m1);
+        let e2 = sincos::atan_kernel(n2 / m2);
+        let e3 = self.phi - (q[0] + q[1] + q[2]);
+        let e = Vector3::new(e1, e2 - e1, e3 - e2);
+        // θ_c ≡ θ + e (mod 2π); both in (−π, π) means equal.
+        const PRINCIPAL: f64 = std::f64::consts::PI - 1e-9;
+        if !((q[0] + e[0]).abs() < PRINCIPAL && (q[1] + e[1]).abs() < PRINCIPAL) {
+            return None;
+        }
+        Some(e)
     }
 
     /// Joint rates that move the tip at velocity (vx, vy) m/s with the bucket
     /// angle held: the wrist moves with the tip, θ̇1,2 = J₂⁻¹ v (the two-link
-    /// Jacobian inverted in closed form) and θ̇3 = −θ̇1 − θ̇2. `None` at the
-    /// stretched or folded elbow (sin θ2 = 0).
+    /// Jacobian inverted in closed form, det J₂ = l1 l2 sin θ2) and
+    /// θ̇3 = −θ̇1 − θ̇2. `None` at the stretched or folded elbow (sin θ2 = 0).
     #[inline]
     pub fn rates(&self, vx: f64, vy: f64) -> Option<Vector3<f64>> {
-        let (l1, l2) = (self.l1, self.l2);
-        let det = l1 * l2 * (self.c1 * self.s12 - self.s1 * self.c12); // l1 l2 sin θ2
-        if det == 0.0 || !det.is_finite() {
+        let (wx, wy, l1) = (self.wx, self.wy, self.l1);
+        let det = l1 * self.l2 * self.s2;
+        let d2 = wx * wx + wy * wy;
+        // J₂⁻¹ = [l2 u2ᵀ; −wᵀ]/det with l2 u2 = w − l1 u1 the forearm and
+        // u1 = (wk, wxk)/d²: one division for both rows.
+        let (wk, wxk) = self.d2_cos_sin_th1();
+        let inv = 1.0 / (d2 * det);
+        let wv = wx * vx + wy * vy;
+        let w1 = (wv * d2 - l1 * (wk * vx + wxk * vy)) * inv;
+        let w2 = -(wv * d2) * inv;
+        if !(inv.is_finite() && w1.is_finite() && w2.is_finite()) {
             return None;
         }
-        let w1 = (l2 * self.c12 * vx + l2 * self.s12 * vy) / det;
-        let w2 = -((l1 * self.c1 + l2 * self.c12) * vx + (l1 * self.s1 + l2 * self.s12) * vy) / det;
         Some(Vector3::new(w1, w2, -w1 - w2))
     }
 }
@@ -430,11 +492,17 @@ impl Arm {
     /// θ2 that reaches it (law of cosines; outside [−1, 1]: out of reach).
     #[inline]
     pub fn wrist_and_elbow_cos(&self, x: f64, y: f64, (sp, cp): (f64, f64)) -> (f64, f64, f64) {
-        let [l1, l2, l3] = self.lengths();
+        let l3 = self.params.link_length[2];
         let wx = x - l3 * cp;
         let wy = y - l3 * sp;
-        let c2 = (wx * wx + wy * wy - l1 * l1 - l2 * l2) * self.inv_2l1l2;
-        (wx, wy, c2)
+        (wx, wy, self.elbow_cos(wx, wy))
+    }
+
+    /// cos θ2 that puts the wrist at (wx, wy) m (the law of cosines).
+    #[inline(always)]
+    fn elbow_cos(&self, wx: f64, wy: f64) -> f64 {
+        let [l1, l2, _] = self.lengths();
+        (wx * wx + wy * wy - l1 * l1 - l2 * l2) * self.inv_2l1l2
     }
 
     /// [`Arm::ik`] with (sin φ, cos φ) given, returning the solution as
@@ -449,9 +517,16 @@ impl Arm {
         (sp, cp): (f64, f64),
         elbow: Elbow,
     ) -> Option<IkSolution> {
+        let [_, _, l3] = self.lengths();
+        self.ik_solve_wrist(x - l3 * cp, y - l3 * sp, phi, elbow)
+    }
+
+    /// [`Arm::ik_solve`] for the wrist point (wx, wy) m (the tip less
+    /// l3 (cos φ, sin φ)); `None` when unreachable.
+    #[inline(always)]
+    pub fn ik_solve_wrist(&self, wx: f64, wy: f64, phi: f64, elbow: Elbow) -> Option<IkSolution> {
         let [l1, l2, _] = self.lengths();
-        let (wx, wy, c2) = self.wrist_and_elbow_cos(x, y, (sp, cp));
-        let d2 = wx * wx + wy * wy;
+        let c2 = self.elbow_cos(wx, wy);
         if !(c2.abs() <= 1.0) {
             return None;
         }
@@ -460,32 +535,17 @@ impl Arm {
             Elbow::Up => -s2_mag,
             Elbow::Down => s2_mag,
         };
-        let k1 = l1 + l2 * c2;
-        let k2 = l2 * s2;
-        // θ1 = angle(w) − angle(k), one angle difference:
-        // d2 (cos θ1, sin θ1) = (w·k, w×k) since |k| = |w|.
-        let (wk, wxk) = (wx * k1 + wy * k2, wy * k1 - wx * k2);
-        let (c1, s1) = if d2 > 0.0 {
-            let inv = 1.0 / d2;
-            (wk * inv, wxk * inv)
-        } else {
-            let th1 = sincos::atan2(wxk, wk);
-            (th1.cos(), th1.sin())
-        };
         Some(IkSolution {
-            c1,
-            s1,
-            c12: (wx - l1 * c1) / l2,
-            s12: (wy - l1 * s1) / l2,
+            wx,
+            wy,
             c2,
             s2,
-            wk,
-            wxk,
             phi,
             l1,
             l2,
         })
     }
+
     /// Evaluates, at (θ, θ̇), the φ-coordinate inertia matrix, velocity and
     /// gravity terms, the tip, its Jacobian, velocity and J̇θ̇ — everything a
     /// plant stage needs, from one `sin_cos` per link.
@@ -681,8 +741,42 @@ impl Accel {
     /// φ̈ under joint torques `tau` (N·m), rad/s².
     #[inline]
     pub fn phi_accel(&self, tau: &Vector3<f64>) -> Vector3<f64> {
-        let q_phi = Vector3::new(tau[0] - tau[1], tau[1] - tau[2], tau[2]);
-        self.factor.solve(&(q_phi + self.base))
+        self.factor.solve(&(phi_torque(tau) + self.base))
+    }
+
+    /// The same with the inverse of the inertia matrix formed explicitly:
+    /// each φ̈ is then one product with a short dependency chain (for a
+    /// state whose acceleration is wanted under more than one torque).
+    #[inline]
+    pub fn inverted(&self) -> AccelInv {
+        AccelInv {
+            inv: self.factor.inverse(),
+            base: self.base,
+        }
+    }
+}
+
+/// The joint torques τ as generalised forces of the absolute angles φ
+/// (τ = Tᵀ q_φ, T lower-triangular ones), N·m.
+#[inline]
+fn phi_torque(tau: &Vector3<f64>) -> Vector3<f64> {
+    Vector3::new(tau[0] - tau[1], tau[1] - tau[2], tau[2])
+}
+
+/// [`Accel`] with (H + J_φᵀ M_s J_φ)⁻¹ formed from its LDLᵀ factors.
+#[derive(Debug, Clone, Copy)]
+pub struct AccelInv {
+    /// The inverse, symmetric.
+    inv: Matrix3<f64>,
+    /// The torque-independent right-hand side, N·m.
+    base: Vector3<f64>,
+}
+
+impl AccelInv {
+    /// φ̈ under joint torques `tau` (N·m), rad/s².
+    #[inline]
+    pub fn phi_accel(&self, tau: &Vector3<f64>) -> Vector3<f64> {
+        self.inv * (phi_torque(tau) + self.base)
     }
 }
 
@@ -734,6 +828,21 @@ impl Spd3 {
             inv_d: [i1, i2, 1.0 / d3],
             l: [l21, l31, l32],
         })
+    }
+
+    /// A⁻¹ = L⁻ᵀ D⁻¹ L⁻¹, with L⁻¹ of the unit lower-triangular L in closed form.
+    #[inline]
+    pub fn inverse(&self) -> Matrix3<f64> {
+        let [i1, i2, i3] = self.inv_d;
+        let [l21, l31, l32] = self.l;
+        // L⁻¹ = [1 0 0; m21 1 0; m31 m32 1].
+        let (m21, m31, m32) = (-l21, l21 * l32 - l31, -l32);
+        // (A⁻¹)_jk = Σ_i (L⁻¹)_ij (L⁻¹)_ik / d_i.
+        let (a31, a32) = (m31 * i3, m32 * i3);
+        let a21 = m21 * i2 + m32 * a31;
+        let a11 = i1 + m21 * m21 * i2 + m31 * a31;
+        let a22 = i2 + m32 * a32;
+        Matrix3::new(a11, a21, a31, a21, a22, a32, a31, a32, i3)
     }
 
     /// Solves A x = b.
@@ -815,7 +924,9 @@ mod tests {
         let mut i = 0u32;
         let mut phi = -7.0;
         while phi < 7.0 {
-            let d = Trig::SHIFT_MAX * ((f64::from(i) * 0.618_034).fract() * 2.0 - 1.0);
+            // Magnitudes from 2⁻¹⁶ to 2⁻⁸, log-uniform.
+            let scale = (-8.0 * (f64::from(i) * 0.754_878).fract()).exp2();
+            let d = scale * Trig::SHIFT_MAX * ((f64::from(i) * 0.618_034).fract() * 2.0 - 1.0);
             let q = Vector3::new(phi, 0.3, -1.1);
             let base = Trig::new(&q);
             let dv = Vector3::new(d, -d, 0.5 * d);
@@ -856,5 +967,29 @@ mod tests {
             )
             .is_none()
         );
+    }
+
+    #[test]
+    fn ldlt_inverse_inverts() {
+        // A⁻¹ A = I for the arm's own matrices (κ up to ~1e4 at folded
+        // poses) and a generic SPD matrix.
+        let arm = Arm::default();
+        let mut mats = vec![Matrix3::new(4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 2.0)];
+        for k in 0..50 {
+            let t = f64::from(k);
+            let q = Vector3::new(
+                (0.37 * t).sin() * 3.0,
+                (0.71 * t).cos() * 3.0,
+                (0.13 * t).sin() * 3.0,
+            );
+            mats.push(arm.mass_matrix(&q));
+        }
+        for a in mats {
+            let inv = Spd3::factor(&a).unwrap().inverse();
+            let err = (inv * a - Matrix3::identity()).amax();
+            let kappa = a.norm() * inv.norm();
+            assert!(err < 4.0 * f64::EPSILON * kappa, "err {err:e}, κ {kappa:e}");
+            assert_eq!(inv, inv.transpose());
+        }
     }
 }

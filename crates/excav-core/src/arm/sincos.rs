@@ -84,10 +84,13 @@ mod tests {
     }
 }
 
-/// fdlibm's atan kernel (s_atan.c): atan(t) for |t| ≤ 7/16, an 11-term
-/// minimax polynomial in t² (< 1 ulp), split into even and odd parts.
+/// The largest |t| [`atan_kernel`] takes (7/16: atan t within 23.6°).
+pub const ATAN_KERNEL_MAX: f64 = 7.0 / 16.0;
+
+/// fdlibm's atan kernel (s_atan.c): atan(t) for |t| ≤ [`ATAN_KERNEL_MAX`],
+/// an 11-term minimax polynomial in t² (< 1 ulp), split into even and odd parts.
 #[inline(always)]
-fn atan_kernel(t: f64) -> f64 {
+pub fn atan_kernel(t: f64) -> f64 {
     const AT: [f64; 11] = [
         3.333_333_333_333_293_180_27e-1,
         -1.999_999_999_987_648_324_76e-1,

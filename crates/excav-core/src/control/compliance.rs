@@ -55,11 +55,11 @@ impl Default for ComplianceParams {
     }
 }
 
-/// sech(x) = 1/cosh(x) = 2e/(1 + e²) with e = exp(−|x|): one exponential,
-/// no overflow for any x (→ 0 as |x| → ∞), within a few ulp.
+/// sech(x) = 1/cosh(x) = 2e/(1 + e²) with e = exp(−|x|): one exponential
+/// (inlined, table-driven), no overflow for any x (→ 0 as |x| → ∞), within a few ulp.
 #[inline]
 pub fn sech(x: f64) -> f64 {
-    let e = (-x.abs()).exp();
+    let e = super::exp::exp(-x.abs());
     2.0 * e / (1.0 + e * e)
 }
 
@@ -143,8 +143,15 @@ impl Compliance {
         let mut xf = Vector2::zeros();
         let mut beta = Vector2::zeros();
         for i in 0..2 {
-            beta[i] = self.beta(i, fhat[i]);
-            xf[i] = self.alpha[i] * dfhat[i] + beta[i] * fhat[i]; // Eq. 11
+            let f = fhat[i];
+            // sech(β2 F̂) = 2e/(1 + e²), e = exp(−|β2 F̂|), as in [`sech`].
+            let e = super::exp::exp(-(self.beta2[i] * f).abs());
+            let inv = 1.0 / (1.0 + e * e);
+            beta[i] = self.beta0[i] - self.beta1[i] * (2.0 * e * inv); // Eq. 13
+            // Eq. 11 with Eq. 13 expanded: x_f = α dF̂/dt + β0 F̂ − β1 F̂ sech,
+            // so that the division is the last step from the force to x_f.
+            xf[i] = (self.alpha[i] * dfhat[i] + self.beta0[i] * f)
+                - (self.beta1[i] * f * (2.0 * e)) * inv;
         }
         (xf, fhat, beta)
     }

@@ -7,10 +7,11 @@
 
 pub mod adaptive;
 pub mod compliance;
+mod exp;
 pub mod pd;
 pub mod trajectory;
 
-use crate::arm::{Arm, Elbow};
+use crate::arm::{Arm, Elbow, IkSolution, Trig};
 use crate::error::Result;
 use nalgebra::{Vector2, Vector3};
 
@@ -70,8 +71,11 @@ pub struct Desired {
     /// (sin, cos) of the desired bucket angle.
     pub bucket_sin_cos: (f64, f64),
     /// Desired joint angles from IK, rad; NaN for a controller that does not
-    /// track them ([`Controller::tracks_desired_angles`]).
+    /// read them ([`Controller::tracks_desired_angles`]).
     pub q: Vector3<f64>,
+    /// The IK solution of the desired point (sines and cosines; the PD takes
+    /// its angle errors from it, [`IkSolution::angle_errors`]).
+    pub ik: IkSolution,
     /// Desired joint rates θ̇_des = J_task⁻¹ (ẋ_d, ẏ_d, 0), rad/s.
     pub qd: Vector3<f64>,
 }
@@ -87,6 +91,9 @@ pub struct ControlInput<'a> {
     pub q: Vector3<f64>,
     /// Measured joint rates, rad/s.
     pub qd: Vector3<f64>,
+    /// Sines and cosines of the measured absolute angles φ = Tθ (as the
+    /// plant evaluated them; for the PD's angle errors).
+    pub trig: &'a Trig,
     /// Measured tip force F_c (bucket on soil), N.
     pub force: Vector2<f64>,
     /// Desired motion.
@@ -123,9 +130,10 @@ pub trait Controller {
     fn update(&mut self, input: &ControlInput<'_>, out: &mut ControlOutput) -> Result<()>;
     /// Returns the controller to its initial internal state.
     fn reset(&mut self);
-    /// Whether it reads the desired joint angles [`Desired::q`] (PD does;
-    /// the compliance controllers track the IK of their own commanded point,
-    /// so the loop skips the desired IK's two atan2 for them).
+    /// Whether it reads the desired joint angles [`Desired::q`], which cost
+    /// the loop two atan2 per step (the built-in controllers take their
+    /// angle errors from [`Desired::ik`] or the IK of their own commanded
+    /// point instead; only `External` records them).
     fn tracks_desired_angles(&self) -> bool {
         true
     }

@@ -1,7 +1,7 @@
 //! Joint-space PD position control (Eq. 8), gravity compensation optional.
 
 use super::{ControlInput, ControlOutput, Controller};
-use crate::arm::Arm;
+use crate::arm::{Arm, IkSolution};
 use crate::error::{Error, Result};
 use nalgebra::{Vector2, Vector3};
 
@@ -59,12 +59,49 @@ impl Pd {
         q: &Vector3<f64>,
         qd: &Vector3<f64>,
     ) -> Vector3<f64> {
-        let tau = self.kd.component_mul(&(qd_cmd - qd)) + self.kp.component_mul(&(q_cmd - q)); // Eq. 8
+        self.torque_from_errors(arm, &(q_cmd - q), qd_cmd, q, qd)
+    }
+
+    /// τ = K_d(θ̇_c − θ̇) + K_p e [+ G(θ)] (Eq. 8) for the angle error
+    /// e = θ_c − θ, N·m.
+    #[inline]
+    pub fn torque_from_errors(
+        &self,
+        arm: &Arm,
+        e: &Vector3<f64>,
+        qd_cmd: &Vector3<f64>,
+        q: &Vector3<f64>,
+        qd: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        let tau = self.kd.component_mul(&(qd_cmd - qd)) + self.kp.component_mul(e); // Eq. 8
         if self.gravity_comp {
             tau + arm.gravity(q)
         } else {
             tau
         }
+    }
+
+    /// Tracks the IK solution `sol` with rates `qd_cmd`: fills the torque
+    /// and θ_c of `out`. The angle errors θ_c − θ come from
+    /// [`IkSolution::angle_errors`] (no atan2), θ_c = θ + error; far from
+    /// the command or near the branch cut, θ_c = [`IkSolution::angles`].
+    #[inline(always)]
+    fn track(
+        &self,
+        inp: &ControlInput<'_>,
+        sol: &IkSolution,
+        qd_cmd: &Vector3<f64>,
+        out: &mut ControlOutput,
+    ) {
+        let (q_cmd, e) = match sol.angle_errors(&inp.q, inp.trig) {
+            Some(e) => (inp.q + e, e),
+            None => {
+                let q_cmd = sol.angles();
+                (q_cmd, q_cmd - inp.q)
+            }
+        };
+        out.tau = self.torque_from_errors(inp.arm, &e, qd_cmd, &inp.q, &inp.qd);
+        out.q_cmd = q_cmd;
     }
 }
 
@@ -81,25 +118,19 @@ impl Pd {
     ) -> Result<()> {
         let d = inp.desired;
         let tip_cmd = d.tip - xf; // Eq. 12
-        // θ_c = IK(x_c, y_c) (with x_f = 0 the desired angles, to the bit).
-        let q_cmd = inp
+        // θ_c = IK(x_c, y_c), from the wrist point w_d − x_f (the bucket angle
+        // is the desired one); with x_f = 0 the desired point's IK, to the bit.
+        let (wx, wy) = d.ik.wrist();
+        let sol = inp
             .arm
-            .ik_solve(
-                tip_cmd[0],
-                tip_cmd[1],
-                d.bucket_angle,
-                d.bucket_sin_cos,
-                inp.elbow,
-            )
-            .map(|s| s.angles())
+            .ik_solve_wrist(wx - xf[0], wy - xf[1], d.bucket_angle, inp.elbow)
             .ok_or_else(|| Error::Unreachable {
                 t: inp.t,
                 step: inp.step,
                 x: tip_cmd[0],
                 y: tip_cmd[1],
             })?;
-        out.tau = self.torque(inp.arm, &q_cmd, &d.qd, &inp.q, &inp.qd);
-        out.q_cmd = q_cmd;
+        self.track(inp, &sol, &d.qd, out);
         out.tip_cmd = tip_cmd;
         out.accommodation = xf;
         Ok(())
@@ -110,11 +141,14 @@ impl Controller for Pd {
     #[inline]
     fn update(&mut self, inp: &ControlInput<'_>, out: &mut ControlOutput) -> Result<()> {
         let d = inp.desired;
-        out.tau = self.torque(inp.arm, &d.q, &d.qd, &inp.q, &inp.qd);
-        out.q_cmd = d.q;
+        self.track(inp, &d.ik, &d.qd, out);
         out.tip_cmd = d.tip;
         Ok(())
     }
 
     fn reset(&mut self) {}
+
+    fn tracks_desired_angles(&self) -> bool {
+        false
+    }
 }
