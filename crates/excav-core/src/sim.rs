@@ -346,7 +346,7 @@ impl<S: SoilModel> PlantRhs<'_, S> {
 }
 
 impl<S: SoilModel> OdeSystem<6> for PlantRhs<'_, S> {
-    #[inline]
+    #[inline(always)]
     fn derivative(&mut self, t: f64, x: &State, dxdt: &mut State) {
         let q = x.fixed_rows::<3>(0).into_owned();
         let qd = x.fixed_rows::<3>(3).into_owned();

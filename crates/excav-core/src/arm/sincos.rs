@@ -87,8 +87,11 @@ mod tests {
 /// The largest |t| [`atan_kernel`] takes (7/16: atan t within 23.6°).
 pub const ATAN_KERNEL_MAX: f64 = 7.0 / 16.0;
 
-/// fdlibm's atan kernel (s_atan.c): atan(t) for |t| ≤ [`ATAN_KERNEL_MAX`],
-/// an 11-term minimax polynomial in t² (< 1 ulp), split into even and odd parts.
+/// fdlibm's atan kernel (s_atan.c): atan(t) for |t| ≤ [`ATAN_KERNEL_MAX`]
+/// as t − t z P(z), z = t², P its 11-term minimax polynomial (< 1 ulp),
+/// evaluated by Estrin's scheme (depth 4 in z instead of fdlibm's 6 in z²:
+/// the angle errors of the compliance command sit on the chain from the
+/// measured force to the torque).
 #[inline(always)]
 pub fn atan_kernel(t: f64) -> f64 {
     const AT: [f64; 11] = [
@@ -105,10 +108,15 @@ pub fn atan_kernel(t: f64) -> f64 {
         1.628_582_011_536_578_236_23e-2,
     ];
     let z = t * t;
-    let w = z * z;
-    let s1 = z * (AT[0] + w * (AT[2] + w * (AT[4] + w * (AT[6] + w * (AT[8] + w * AT[10])))));
-    let s2 = w * (AT[1] + w * (AT[3] + w * (AT[5] + w * (AT[7] + w * AT[9]))));
-    t - t * (s1 + s2)
+    let z2 = z * z;
+    let z4 = z2 * z2;
+    let z8 = z4 * z4;
+    let pair = |i: usize| AT[i] + z * AT[i + 1];
+    let q0 = pair(0) + z2 * pair(2);
+    let q1 = pair(4) + z2 * pair(6);
+    let q2 = pair(8) + z2 * AT[10];
+    let p = (q0 + z4 * q1) + z8 * q2;
+    t - (t * z) * p
 }
 
 /// atan2(y, x) for finite non-zero arguments with one division and no
@@ -187,5 +195,25 @@ mod atan_tests {
             assert_eq!(atan2(y, x).to_bits(), y.atan2(x).to_bits(), "{y} {x}");
         }
         assert!(atan2(f64::NAN, 1.0).is_nan());
+    }
+}
+
+#[cfg(test)]
+mod kernel_tests {
+    use super::*;
+
+    #[test]
+    fn atan_kernel_is_within_an_ulp_of_libm() {
+        let n = 50_000;
+        let mut worst: f64 = 0.0;
+        for i in -n..=n {
+            let t = ATAN_KERNEL_MAX * f64::from(i) / f64::from(n);
+            let want = t.atan();
+            let ulp = f64::from_bits(want.abs().to_bits() + 1) - want.abs();
+            worst = worst.max((atan_kernel(t) - want).abs() / ulp.max(f64::MIN_POSITIVE));
+        }
+        assert!(worst <= 1.0, "worst {worst} ulp");
+        assert_eq!(atan_kernel(0.0), 0.0);
+        assert!(atan_kernel(f64::NAN).is_nan());
     }
 }

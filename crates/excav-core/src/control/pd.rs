@@ -109,7 +109,7 @@ impl Pd {
     /// Position accommodation (Eq. 12): the PD tracks x_c = x_d − x_f, with
     /// θ_c = IK(x_c, y_c, φ_des) and θ̇_c = θ̇_des; fills the command part of
     /// `out` (torque, θ_c, x_c, x_f). With x_f = 0 this is exactly the PD.
-    #[inline]
+    #[inline(always)]
     pub fn accommodated(
         &self,
         inp: &ControlInput<'_>,

@@ -283,10 +283,16 @@ impl Terrain {
 
     /// Records the tip's passage to (x, y) (in soil) and lowers the surface
     /// behind it; never raises it.
+    #[inline]
     pub fn carve_to(&mut self, x: f64, y: f64) {
-        if !self.carve {
-            return;
+        if self.carve {
+            self.carve_path_to(x, y);
         }
+    }
+
+    /// [`Terrain::carve_to`] for a carving terrain.
+    #[inline(never)]
+    fn carve_path_to(&mut self, x: f64, y: f64) {
         let (gx0, gdx) = (self.carved.x0, self.carved.dx);
         let idx = |x: f64| (x - gx0) / gdx;
         let n = self.carved.v.len() as isize;
