@@ -157,6 +157,15 @@ fn elbow_side(arm: &Arm, q: &Vector3<f64>) -> f64 {
     w[0] * e[1] - w[1] * e[0]
 }
 
+/// The elbow branch the pose `q` is on, from the geometry ([`elbow_side`]).
+fn branch_of(arm: &Arm, q: &Vector3<f64>) -> Elbow {
+    if elbow_side(arm, q) > 0.0 {
+        Elbow::Up
+    } else {
+        Elbow::Down
+    }
+}
+
 #[test]
 fn ik_round_trip_on_both_branches() {
     let mut rng = SplitMix64(0x6b1_0005);
@@ -219,11 +228,7 @@ fn ik_recovers_the_pose_it_came_from() {
         }
         let tip = arm.tip(&q);
         let phi = q[0] + q[1] + q[2];
-        let elbow = if elbow_side(&arm, &q) > 0.0 {
-            Elbow::Up
-        } else {
-            Elbow::Down
-        };
+        let elbow = branch_of(&arm, &q);
         let back = arm.ik(tip[0], tip[1], phi, elbow).unwrap();
         for i in 0..3 {
             assert!(
@@ -315,11 +320,7 @@ fn angle_errors_are_the_ik_angles_less_the_pose_without_wrapping() {
         if q_c[1].sin().abs() < 0.05 {
             continue; // near-stretched: the branches merge
         }
-        let elbow = if elbow_side(&arm, &q_c) > 0.0 {
-            Elbow::Up
-        } else {
-            Elbow::Down
-        };
+        let elbow = branch_of(&arm, &q_c);
         let tip = arm.tip(&q_c);
         let phi = q_c[0] + q_c[1] + q_c[2];
         let sol = arm
@@ -375,11 +376,7 @@ fn ik_rates_are_the_derivative_of_ik_along_the_velocity() {
         if q[1].sin().abs() < 0.3 {
             continue;
         }
-        let elbow = if elbow_side(&arm, &q) > 0.0 {
-            Elbow::Up
-        } else {
-            Elbow::Down
-        };
+        let elbow = branch_of(&arm, &q);
         let tip = arm.tip(&q);
         let phi = q[0] + q[1] + q[2];
         let v = rng.vec2(-1.0, 1.0);
