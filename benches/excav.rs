@@ -111,7 +111,7 @@ fn paper_run(c: &mut Criterion) {
 /// every step's 39 columns written into a column-major block (what the Python
 /// binding returns), so the binding's own overhead is the difference.
 fn paper_run_columns(c: &mut Criterion) {
-    use excav::record::{COLUMNS, row_values};
+    use excav::record::ColumnBlock;
     let mut g = c.benchmark_group("paper_moving_70s_columns");
     g.sample_size(10);
     for kind in [ControllerKind::Pd, ControllerKind::Compliance] {
@@ -120,17 +120,9 @@ fn paper_run_columns(c: &mut Criterion) {
         g.bench_function(kind.name(), |b| {
             b.iter(|| {
                 let mut sim = sc.build().unwrap();
-                let rows = sim.config().n_steps as usize + 1;
-                let mut block = vec![0.0; rows * COLUMNS.len()];
-                let mut n = 0;
-                sim.run(1, &mut |r: &excav::StepRecord| {
-                    for (c, v) in row_values(r).into_iter().enumerate() {
-                        block[c * rows + n] = v;
-                    }
-                    n += 1;
-                })
-                .unwrap();
-                black_box(block)
+                let mut cols = ColumnBlock::try_new(sim.config().n_steps as usize + 1).unwrap();
+                sim.run(1, &mut cols).unwrap();
+                black_box(cols.finish())
             })
         });
     }

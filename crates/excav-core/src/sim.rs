@@ -242,11 +242,17 @@ struct PlantPoint {
     f: Vector2<f64>,
     /// Carried soil mass, kg.
     m: Vector2<f64>,
-    /// Eq. 7 factored; `None` on a numerical breakdown.
-    accel: Option<Accel>,
-    /// Eq. 7 inverted, at the states whose acceleration is wanted twice
-    /// (the measured force and RK4 stage 1, [`PlantPoint::inverted`]).
-    inv: Option<AccelInv>,
+    /// Eq. 7 solved for φ̈; `None` on a numerical breakdown.
+    eq7: Option<Eq7>,
+}
+
+/// Eq. 7 at a plant point: factored (an RK4 stage, one acceleration), or
+/// inverted (a simulator state, whose acceleration is wanted twice:
+/// [`PlantPoint::at_state`]).
+#[derive(Debug, Clone, Copy)]
+enum Eq7 {
+    Factored(Accel),
+    Inverted(AccelInv),
 }
 
 impl PlantPoint {
@@ -257,7 +263,7 @@ impl PlantPoint {
         arm.eval_trig(&trig, qd, &mut eval);
         let f = soil.resist_force(&eval.tip, &eval.tip_vel);
         let m = soil.added_mass();
-        let accel = Accel::new(&eval, &m, &f);
+        let eq7 = Accel::new(&eval, &m, &f).map(Eq7::Factored);
         PlantPoint {
             tip: eval.tip,
             jac_phi: eval.jac_phi,
@@ -265,28 +271,30 @@ impl PlantPoint {
             trig,
             f,
             m,
-            accel,
-            inv: None,
+            eq7,
         }
     }
 
-    /// This point with Eq. 7 inverted: its two accelerations (under the
-    /// held torque for F_c and the new command for stage 1) are then short
-    /// products, off the chain from the force through the controller to
-    /// the next step.
-    #[inline]
-    fn inverted(mut self) -> Self {
-        self.inv = self.accel.as_ref().map(Accel::inverted);
-        self
+    /// The plant at a simulator state, with Eq. 7 inverted: its two
+    /// accelerations (under the held torque for F_c and the new command for
+    /// stage 1) are then short products, off the chain from the force
+    /// through the controller to the next step.
+    #[inline(always)]
+    fn at_state<S: SoilModel>(arm: &Arm, soil: &S, trig: Trig, qd: &Vector3<f64>) -> Self {
+        let mut p = Self::new(arm, soil, trig, qd);
+        if let Some(Eq7::Factored(a)) = &p.eq7 {
+            p.eq7 = Some(Eq7::Inverted(a.inverted()));
+        }
+        p
     }
 
     /// φ̈ under the net joint torque `tau`, rad/s²; `None` on a breakdown.
     #[inline(always)]
     fn phi_accel(&self, tau: &Vector3<f64>) -> Option<Vector3<f64>> {
-        match (&self.inv, &self.accel) {
-            (Some(i), _) => Some(i.phi_accel(tau)),
-            (None, Some(a)) => Some(a.phi_accel(tau)),
-            (None, None) => None,
+        match &self.eq7 {
+            Some(Eq7::Factored(a)) => Some(a.phi_accel(tau)),
+            Some(Eq7::Inverted(i)) => Some(i.phi_accel(tau)),
+            None => None,
         }
     }
 
@@ -534,7 +542,7 @@ impl Simulator {
     ) -> Result<Self> {
         let mut x0 = State::zeros();
         x0.fixed_rows_mut::<3>(0).copy_from(&q0);
-        let point = PlantPoint::new(&arm, &soil, Trig::new(&q0), &Vector3::zeros());
+        let point = PlantPoint::at_state(&arm, &soil, Trig::new(&q0), &Vector3::zeros());
         let mut sim = Simulator {
             arm,
             soil,
@@ -578,7 +586,7 @@ impl Simulator {
         let tip = self.arm.tip(&self.q());
         self.soil.reset(&tip);
         self.trig_shifts = 0;
-        self.update_point(Trig::new(&self.q()));
+        self.point = PlantPoint::at_state(&self.arm, &self.soil, Trig::new(&self.q()), &self.qd());
         self.observe()
     }
 
@@ -682,12 +690,6 @@ impl Simulator {
             blocked_time: a.blocked,
             t_end: a.t,
         }
-    }
-
-    /// Evaluates the plant at the current state (pose trig `trig`) and soil mode.
-    #[inline]
-    fn update_point(&mut self, trig: Trig) {
-        self.point = PlantPoint::new(&self.arm, &self.soil, trig, &self.qd()).inverted();
     }
 
     /// Computes the desired motion, measured force and command at the current
@@ -879,7 +881,7 @@ impl Simulator {
                 let qd_plus = mass_change_impact(&self.arm, &q, &qd, &m_before, &m_after);
                 self.x.fixed_rows_mut::<3>(3).copy_from(&qd_plus);
             }
-            self.point = PlantPoint::new(&self.arm, &self.soil, trig, &self.qd()).inverted();
+            self.point = PlantPoint::at_state(&self.arm, &self.soil, trig, &self.qd());
             if self.soil.blocked() {
                 self.acc.blocked += h;
             }

@@ -7,8 +7,10 @@ use crate::convert::{fixed, integer};
 use crate::errors::{detached, nopanic, param_err, to_py};
 use crate::scenario::{PyScenario, scenario_arg};
 use excav_core::record::mcap::McapRecorder;
-use excav_core::record::{AtomicFile, COLUMNS, meta_path, meta_text, push_f64, row_values};
-use excav_core::{ControllerKind, Error, Metrics, Scenario, Simulator, StepRecord};
+use excav_core::record::{
+    AtomicFile, COLUMNS, ColumnBlock, meta_path, meta_text, push_f64, row_values,
+};
+use excav_core::{ControllerKind, Error, Metrics, Recorder, Scenario, Simulator, StepRecord};
 use pyo3::exceptions::PyKeyError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -73,9 +75,6 @@ pub fn nearest<'a>(name: &str, names: impl IntoIterator<Item = &'a str>) -> Opti
         .map(|(_, n)| n)
 }
 
-/// Steps `sim` to the end (or a failure), appending every `every`-th record's
-/// row — the loop of `Simulator::run`, cut into chunks with a Ctrl-C check
-/// between them.
 /// Runs `sim` to the end in chunks with the GIL released (Ctrl-C checked
 /// between chunks), handing every `every`-th record to `sink`; the error
 /// that stopped it, if any.
@@ -110,41 +109,23 @@ fn run_records(
 }
 
 /// Runs `sim` recording every `every`-th step straight into a column-major
-/// block (column c at `c*rows..`), compacted if the run stopped early;
-/// the block, its row count and the error that stopped the run, if any.
+/// block ([`ColumnBlock`]), compacted if the run stopped early; the block,
+/// its row count and the error that stopped the run, if any.
 fn run_columns(
     py: Python<'_>,
     sim: &mut Simulator,
     every: u64,
 ) -> PyResult<(Vec<f64>, usize, Option<Error>)> {
     let cap = ((sim.config().n_steps - sim.step_index()) / every + 1) as usize;
-    let mut block = Vec::new();
-    if cap
-        .checked_mul(NCOL)
-        .is_none_or(|len| block.try_reserve_exact(len).is_err())
-    {
+    let Some(mut cols) = ColumnBlock::try_new(cap) else {
         let msg = format!(
             "every = {every}: {cap} records of {NCOL} columns do not fit in memory; \
              record fewer steps (a larger every)"
         );
         return Err(param_err(py, Some("every"), &msg));
-    }
-    block.resize(cap * NCOL, 0.0);
-    let mut n = 0usize;
-    let failure = run_records(py, sim, every, |r| {
-        if n < cap {
-            for (c, v) in row_values(r).into_iter().enumerate() {
-                block[c * cap + n] = v;
-            }
-            n += 1;
-        }
-    })?;
-    if n < cap {
-        for c in 1..NCOL {
-            block.copy_within(c * cap..c * cap + n, c * n);
-        }
-        block.truncate(n * NCOL);
-    }
+    };
+    let failure = run_records(py, sim, every, |r| cols.record(r))?;
+    let (block, n) = cols.finish();
     Ok((block, n, failure))
 }
 

@@ -5,8 +5,7 @@
 //! Determinism is the core's: sample i depends only on (scenario, seed, i),
 //! so shards merged in index order equal the local sweep exactly.
 
-use crate::column::Block;
-use crate::column::Column;
+use crate::column::{Block, Column};
 use crate::convert::type_name;
 use crate::errors::{detached, nopanic, param_err, to_py};
 use crate::scenario::{PyScenario, scenario_arg};

@@ -411,22 +411,11 @@ impl Arm {
         )
     }
 
-    #[inline]
-    fn jac_phi_from(&self, tr: &Trig) -> Matrix2x3<f64> {
-        let l = self.lengths();
-        Matrix2x3::new(
-            -l[0] * tr.s[0],
-            -l[1] * tr.s[1],
-            -l[2] * tr.s[2],
-            l[0] * tr.c[0],
-            l[1] * tr.c[1],
-            l[2] * tr.c[2],
-        )
-    }
-
     /// Tip Jacobian ∂p/∂θ (2×3), m/rad.
     pub fn jacobian(&self, q: &Vector3<f64>) -> Matrix2x3<f64> {
-        let jp = self.jac_phi_from(&Trig::new(q));
+        let mut e = ArmEval::default();
+        self.eval(q, &Vector3::zeros(), &mut e);
+        let jp = e.jac_phi;
         // J_θ = J_φ T: column k sums columns k..3 of J_φ.
         let mut j = jp;
         for r in 0..2 {
@@ -455,20 +444,9 @@ impl Arm {
 
     /// J̇(θ,θ̇)θ̇, the tip acceleration at zero joint acceleration, m/s².
     pub fn jdot_qdot(&self, q: &Vector3<f64>, qd: &Vector3<f64>) -> Vector2<f64> {
-        let tr = Trig::new(q);
-        self.jdot_qdot_from(&tr, &absolute(qd))
-    }
-
-    #[inline]
-    fn jdot_qdot_from(&self, tr: &Trig, phid: &Vector3<f64>) -> Vector2<f64> {
-        let l = self.lengths();
-        let mut out = Vector2::zeros();
-        for k in 0..3 {
-            let w2 = phid[k] * phid[k] * l[k];
-            out[0] -= w2 * tr.c[k];
-            out[1] -= w2 * tr.s[k];
-        }
-        out
+        let mut e = ArmEval::default();
+        self.eval(q, qd, &mut e);
+        e.jdot_qdot
     }
 
     /// Closed-form inverse kinematics: joint angles that put the tip at
@@ -568,8 +546,8 @@ impl Arm {
         let p2 = p1 + qd[1];
         let p3 = p2 + qd[2];
         // cos and sin of φ_j − φ_k by the angle-difference identities.
-        let (k12, k13, k23) = (c1 * c2 + s1 * s2, c1 * c3 + s1 * s3, c2 * c3 + s2 * s3);
-        let (n12, n13, n23) = (s1 * c2 - c1 * s2, s1 * c3 - c1 * s3, s2 * c3 - c2 * s3);
+        let (k12, k13, k23) = (tr.cos_diff(0, 1), tr.cos_diff(0, 2), tr.cos_diff(1, 2));
+        let (n12, n13, n23) = (tr.sin_diff(0, 1), tr.sin_diff(0, 2), tr.sin_diff(1, 2));
         let (h12, h13, h23) = (a12 * k12, a13 * k13, a23 * k23);
         out.h = Matrix3::new(
             a[(0, 0)],

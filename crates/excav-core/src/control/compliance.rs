@@ -59,8 +59,16 @@ impl Default for ComplianceParams {
 /// (inlined, table-driven), no overflow for any x (→ 0 as |x| → ∞), within a few ulp.
 #[inline]
 pub fn sech(x: f64) -> f64 {
+    let (two_e, inv) = sech_parts(x);
+    two_e * inv
+}
+
+/// (2e, 1/(1 + e²)) with e = exp(−|x|), whose product is [`sech`] x: kept
+/// apart so the accommodation can take the division last.
+#[inline(always)]
+fn sech_parts(x: f64) -> (f64, f64) {
     let e = super::exp::exp(-x.abs());
-    2.0 * e / (1.0 + e * e)
+    (2.0 * e, 1.0 / (1.0 + e * e))
 }
 
 /// The first-order force filter F̂ = F/(τ_f s + 1) on both axes, discretised
@@ -144,14 +152,12 @@ impl Compliance {
         let mut beta = Vector2::zeros();
         for i in 0..2 {
             let f = fhat[i];
-            // sech(β2 F̂) = 2e/(1 + e²), e = exp(−|β2 F̂|), as in [`sech`].
-            let e = super::exp::exp(-(self.beta2[i] * f).abs());
-            let inv = 1.0 / (1.0 + e * e);
-            beta[i] = self.beta0[i] - self.beta1[i] * (2.0 * e * inv); // Eq. 13
+            beta[i] = self.beta(i, f); // Eq. 13
             // Eq. 11 with Eq. 13 expanded: x_f = α dF̂/dt + β0 F̂ − β1 F̂ sech,
             // so that the division is the last step from the force to x_f.
-            xf[i] = (self.alpha[i] * dfhat[i] + self.beta0[i] * f)
-                - (self.beta1[i] * f * (2.0 * e)) * inv;
+            let (two_e, inv) = sech_parts(self.beta2[i] * f);
+            xf[i] =
+                (self.alpha[i] * dfhat[i] + self.beta0[i] * f) - (self.beta1[i] * f * two_e) * inv;
         }
         (xf, fhat, beta)
     }

@@ -227,6 +227,62 @@ impl Recorder for CsvRecorder {
     }
 }
 
+/// Records step records into one column-major block of f64 — column c of
+/// [`COLUMNS`] at `c * capacity..` — for at most `capacity` records (later
+/// ones are dropped): what the Python binding hands out as zero-copy columns.
+#[derive(Debug, Clone)]
+pub struct ColumnBlock {
+    block: Vec<f64>,
+    capacity: usize,
+    rows: usize,
+}
+
+impl ColumnBlock {
+    /// A zeroed block for up to `capacity` records; `None` if it does not fit in memory.
+    pub fn try_new(capacity: usize) -> Option<Self> {
+        let len = capacity.checked_mul(COLUMNS.len())?;
+        let mut block = Vec::new();
+        block.try_reserve_exact(len).ok()?;
+        block.resize(len, 0.0);
+        Some(ColumnBlock {
+            block,
+            capacity,
+            rows: 0,
+        })
+    }
+
+    /// The records written so far.
+    pub fn rows(&self) -> usize {
+        self.rows
+    }
+
+    /// The block compacted to the records written (column c at `c * rows..`)
+    /// and that row count.
+    pub fn finish(mut self) -> (Vec<f64>, usize) {
+        let n = self.rows;
+        if n < self.capacity {
+            for c in 1..COLUMNS.len() {
+                self.block
+                    .copy_within(c * self.capacity..c * self.capacity + n, c * n);
+            }
+            self.block.truncate(n * COLUMNS.len());
+        }
+        (self.block, n)
+    }
+}
+
+impl Recorder for ColumnBlock {
+    #[inline]
+    fn record(&mut self, r: &StepRecord) {
+        if self.rows < self.capacity {
+            for (c, v) in row_values(r).into_iter().enumerate() {
+                self.block[c * self.capacity + self.rows] = v;
+            }
+            self.rows += 1;
+        }
+    }
+}
+
 /// The `.meta` sidecar path for an output file: `PATH.meta`.
 pub fn meta_path(path: &Path) -> PathBuf {
     let mut name = path.file_name().unwrap_or_default().to_os_string();
@@ -245,4 +301,43 @@ pub fn meta_text(scenario_text: &str, extras: &[(&str, String)]) -> String {
     s.push('\n');
     s.push_str(scenario_text);
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn column_block_is_column_major_and_compacts_an_early_stop() {
+        let recs: Vec<StepRecord> = (0..3)
+            .map(|k| StepRecord {
+                t: k as f64,
+                depth_err: 10.0 + k as f64,
+                failures: 7,
+                ..StepRecord::default()
+            })
+            .collect();
+        let mut cols = ColumnBlock::try_new(5).unwrap();
+        for r in &recs {
+            cols.record(r);
+        }
+        assert_eq!(cols.rows(), 3);
+        let (block, n) = cols.finish();
+        assert_eq!((n, block.len()), (3, 3 * COLUMNS.len()));
+        for (c, _) in COLUMNS.iter().enumerate() {
+            for (k, r) in recs.iter().enumerate() {
+                assert_eq!(
+                    block[c * n + k].to_bits(),
+                    row_values(r)[c].to_bits(),
+                    "{c} {k}"
+                );
+            }
+        }
+        // Beyond its capacity a block drops records; one that cannot be
+        // allocated is refused.
+        let mut full = ColumnBlock::try_new(1).unwrap();
+        recs.iter().for_each(|r| full.record(r));
+        assert_eq!(full.finish().0[0], 0.0);
+        assert!(ColumnBlock::try_new(usize::MAX / 2).is_none());
+    }
 }

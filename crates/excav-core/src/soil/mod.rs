@@ -458,7 +458,9 @@ impl SoilModel for RatchetSoil {
             return Vector2::zeros();
         }
         // Per RK4 stage, the homogeneous soil skips the profile lookup
-        // (`local` would return these same K and B).
+        // (`local` would return these same K and B, but through it — even
+        // inlined, with its out-of-line profile call in the stage code — the
+        // closed loop takes ≈ 180 more instructions a step).
         if self.homogeneous {
             return ratchet_force(&self.k, &self.b, tip, vel, &self.env);
         }
