@@ -190,3 +190,71 @@ fn bad_input_is_refused_with_a_clear_message() {
         );
     }
 }
+
+/// The golden sweeps behind the lockstep batch engine: the CSV bytes of a
+/// default-vary sweep (all three controllers) and of a sweep varying the arm,
+/// the gains, the sensor and the path per sample, as this build wrote them
+/// before the batch engine existed. Any later engine (lanes, threads, ranges)
+/// must reproduce them byte for byte.
+const GOLDEN_SWEEPS: [(&str, &[&str]); 2] = [
+    (
+        "golden_sweep_default.csv",
+        &[
+            "--samples",
+            "12",
+            "--seed",
+            "3",
+            "--controllers",
+            "pd,compliance,adaptive",
+        ],
+    ),
+    (
+        "golden_sweep_mixed.csv",
+        &[
+            "--samples",
+            "12",
+            "--seed",
+            "4",
+            "--controllers",
+            "pd,compliance,adaptive",
+            "--vary",
+            "soil.k_x=*lognormal(0,0.3)",
+            "--vary",
+            "soil.setpoint=choice(fixed,moving)",
+            "--vary",
+            "arm.gravity=uniform(9,10.5)",
+            "--vary",
+            "control.compliance.tau_f=uniform(0.05,0.2)",
+            "--vary",
+            "path.depth=uniform(0.1,0.2)",
+        ],
+    ),
+];
+
+#[test]
+fn golden_sweeps_are_reproduced_byte_for_byte() {
+    let d = Tmp::new("golden-sweeps");
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests");
+    for (name, args) in GOLDEN_SWEEPS {
+        let got = sweep_csv(&d, name, args);
+        let path = dir.join(name);
+        if std::env::var_os("EXCAV_BLESS").is_some() {
+            std::fs::write(&path, &got).unwrap();
+        }
+        let want = std::fs::read(&path).unwrap();
+        assert!(
+            got == want,
+            "{name}: the sweep CSV differs from the golden file (EXCAV_BLESS=1 rewrites it)"
+        );
+        for threads in ["1", "2"] {
+            let extra = [args, &["--threads", threads, "--range", "0..5"][..]].concat();
+            let a = sweep_csv(&d, &format!("a{threads}-{name}"), &extra);
+            let extra = [args, &["--threads", threads, "--range", "5..12"][..]].concat();
+            let b = sweep_csv(&d, &format!("b{threads}-{name}"), &extra);
+            assert!(
+                [a, b].concat() == want,
+                "{name}: shards at --threads {threads}"
+            );
+        }
+    }
+}
