@@ -155,8 +155,98 @@ fn sweep(c: &mut Criterion) {
     g.finish();
 }
 
+/// The plant's RK4 substep (arm + ratchet soil, the generic
+/// `plant_substep`) on one dig at a time (`f64`) and on W digs in lockstep
+/// at each width and instruction set, amortised per dig-substep. Each
+/// iteration runs `PLANT_STEPS` substeps of every lane from a loaded
+/// mid-dig state of the paper's moving soil.
+fn lanes_plant(c: &mut Criterion) {
+    use excav::arm::{ArmCoeffs, Trig};
+    use excav::lanes::{Isa, LaneKernel, Lanes, Real, dispatch};
+    use excav::sim::{HeldTorque, PlantPoint, plant_substep};
+    use excav::soil::FlatSoil;
+    const PLANT_STEPS: usize = 200;
+    let arm = Arm::default();
+    let (q, qd) = state(3);
+    let soil = RatchetSoil::try_new(
+        SoilParams::paper_moving(),
+        &(arm.tip(&q) + Vector2::new(0.02, 0.01)),
+    )
+    .unwrap();
+    let tau = [10.0, 5.0, 0.5];
+    let x0 = [q[0], q[1], q[2], qd[0], qd[1], qd[2]];
+    /// PLANT_STEPS substeps of W copies of the dig (slightly different rates).
+    #[derive(Clone, Copy)]
+    struct Run<'a> {
+        arm: &'a Arm,
+        soil: &'a RatchetSoil,
+        tau: [f64; 3],
+        x0: [f64; 6],
+    }
+    impl LaneKernel for Run<'_> {
+        type Output = f64;
+        #[inline(always)]
+        fn run<const W: usize>(self) -> f64 {
+            let coef = ArmCoeffs::<Lanes<W>>::from_fn(|_| *self.arm.coeffs());
+            let soil = FlatSoil::<Lanes<W>>::from_fn(|_| self.soil.clone());
+            let tau = HeldTorque(self.tau.map(Lanes::splat));
+            let mut x: [Lanes<W>; 6] =
+                std::array::from_fn(|k| Lanes::from_fn(|i| self.x0[k] * (1.0 + 1e-3 * i as f64)));
+            let h = Lanes::splat(1e-3);
+            for _ in 0..PLANT_STEPS {
+                let trig = Trig::of(&[x[0], x[1], x[2]]);
+                let p = PlantPoint::at_state(&coef, &soil, trig, &[x[3], x[4], x[5]]);
+                plant_substep(&coef, &soil, &tau, &p, h, h, &mut x);
+            }
+            x[0].lane(W - 1)
+        }
+    }
+    let run = Run {
+        arm: &arm,
+        soil: &soil,
+        tau,
+        x0,
+    };
+    let mut g = c.benchmark_group("lanes_plant_substep");
+    g.throughput(Throughput::Elements(PLANT_STEPS as u64));
+    g.bench_function("scalar", |b| {
+        b.iter(|| {
+            let mut x = black_box(x0);
+            for _ in 0..PLANT_STEPS {
+                let trig = Trig::of(&[x[0], x[1], x[2]]);
+                let p = PlantPoint::at_state(arm.coeffs(), &soil, trig, &[x[3], x[4], x[5]]);
+                plant_substep(
+                    arm.coeffs(),
+                    &soil,
+                    &HeldTorque(tau),
+                    &p,
+                    1e-3,
+                    1e-3,
+                    &mut x,
+                );
+            }
+            black_box(x)
+        })
+    });
+    for isa in Isa::ALL.into_iter().filter(|i| i.available()) {
+        for w in [2usize, 4, 8] {
+            g.throughput(Throughput::Elements((PLANT_STEPS * w) as u64));
+            let id = BenchmarkId::new(isa.name(), w);
+            g.bench_function(id, |b| {
+                b.iter(|| match w {
+                    2 => black_box(dispatch::<2, _>(isa, black_box(run))),
+                    4 => black_box(dispatch::<4, _>(isa, black_box(run))),
+                    _ => black_box(dispatch::<8, _>(isa, black_box(run))),
+                })
+            });
+        }
+    }
+    g.finish();
+}
+
 criterion_group!(
     benches,
+    lanes_plant,
     dynamics,
     rk4_step,
     closed_loop_step,

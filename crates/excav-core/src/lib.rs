@@ -24,13 +24,15 @@
 //! key = value format), [`record`] (CSV output shared by CLI and Python).
 
 #![warn(missing_docs)]
-#![forbid(unsafe_code)]
+// Denied: the one exception is the ISA dispatch in `lanes::dispatch`.
+#![deny(unsafe_code)]
 
 pub mod actuator;
 pub mod arm;
 pub mod control;
 pub mod error;
 pub mod integrate;
+pub mod lanes;
 pub mod paper;
 pub mod record;
 pub mod rng;

@@ -22,16 +22,15 @@
 //! momentum in a plastic impact).
 
 use crate::actuator::ActuatorParams;
-use crate::arm::{
-    Accel, AccelInv, Arm, ArmEval, Elbow, Trig, absolute, effective_tip_mass, joint_from_absolute,
-};
+use crate::arm::{Accel, AccelInv, Arm, ArmCoeffs, Elbow, Trig, absolute, effective_tip_mass};
 use crate::control::{
     AnyController, ControlInput, ControlOutput, Controller, Desired, ForceFilter, LevelTrench,
 };
 use crate::error::{Error, Result};
-use crate::integrate::{OdeSystem, Rk4, rk4_amplification};
+use crate::integrate::{Derivative, Rk4, rk4_amplification, rk4_finish};
+use crate::lanes::{Mask, Real};
 use crate::sensor::{Sensor, SensorParams};
-use crate::soil::{RatchetSoil, SoilEvent, SoilModel};
+use crate::soil::{RatchetSoil, SoilEvent, SoilForce, SoilModel};
 use nalgebra::{Matrix2x3, SVector, Vector2, Vector3};
 
 /// Plant substeps between direct evaluations of the state's sines and
@@ -225,45 +224,46 @@ fn ratio(num: f64, den: f64) -> f64 {
     if den > 0.0 { num / den } else { 0.0 }
 }
 
-/// The plant at one state (Eqs. 4, 7): the arm evaluation, the soil's
-/// ratcheted force and carried mass, and Eq. 7 factored, so that the
+/// The plant at one state (Eqs. 4, 7), per lane: the arm evaluation, the
+/// soil's ratcheted force and carried mass, and Eq. 7 factored, so that the
 /// measured force and the RK4 stage derivative share one factorisation.
 #[derive(Debug, Clone, Copy)]
-struct PlantPoint {
+pub struct PlantPoint<T: Real = f64> {
     /// Tip position, m.
-    tip: Vector2<f64>,
-    /// Tip Jacobian with respect to φ, m/rad.
-    jac_phi: Matrix2x3<f64>,
+    pub tip: [T; 2],
+    /// Tip Jacobian with respect to φ, rows (x, y), m/rad.
+    jac_phi: [[T; 3]; 2],
     /// J̇θ̇, m/s².
-    jdot_qdot: Vector2<f64>,
+    jdot_qdot: [T; 2],
     /// Sines and cosines of the absolute angles.
-    trig: Trig,
+    pub trig: Trig<T>,
     /// Ratcheted B+K force of the soil, N.
-    f: Vector2<f64>,
+    f: [T; 2],
     /// Carried soil mass, kg.
-    m: Vector2<f64>,
-    /// Eq. 7 solved for φ̈; `None` on a numerical breakdown.
-    eq7: Option<Eq7>,
+    m: [T; 2],
+    /// Eq. 7 solved for φ̈.
+    eq7: Eq7<T>,
+    /// The lanes where Eq. 7 could be solved (false: a numerical breakdown).
+    ok: T::Mask,
 }
 
 /// Eq. 7 at a plant point: factored (an RK4 stage, one acceleration), or
 /// inverted (a simulator state, whose acceleration is wanted twice:
 /// [`PlantPoint::at_state`]).
 #[derive(Debug, Clone, Copy)]
-enum Eq7 {
-    Factored(Accel),
-    Inverted(AccelInv),
+enum Eq7<T> {
+    Factored(Accel<T>),
+    Inverted(AccelInv<T>),
 }
 
-impl PlantPoint {
+impl<T: Real> PlantPoint<T> {
     /// The plant at joint rates `qd` and the pose whose trig is `trig`.
     #[inline(always)]
-    fn new<S: SoilModel>(arm: &Arm, soil: &S, trig: Trig, qd: &Vector3<f64>) -> Self {
-        let mut eval = ArmEval::default();
-        arm.eval_trig(&trig, qd, &mut eval);
-        let f = soil.resist_force(&eval.tip, &eval.tip_vel);
-        let m = soil.added_mass();
-        let eq7 = Accel::new(&eval, &m, &f).map(Eq7::Factored);
+    pub fn new<S: SoilForce<T>>(arm: &ArmCoeffs<T>, soil: &S, trig: Trig<T>, qd: &[T; 3]) -> Self {
+        let eval = arm.eval(&trig, qd);
+        let f = soil.force(&eval.tip, &eval.tip_vel);
+        let m = soil.carried_mass();
+        let (accel, ok) = Accel::factor(&eval, &m, &f);
         PlantPoint {
             tip: eval.tip,
             jac_phi: eval.jac_phi,
@@ -271,7 +271,8 @@ impl PlantPoint {
             trig,
             f,
             m,
-            eq7,
+            eq7: Eq7::Factored(accel),
+            ok,
         }
     }
 
@@ -280,52 +281,80 @@ impl PlantPoint {
     /// stage 1) are then short products, off the chain from the force
     /// through the controller to the next step.
     #[inline(always)]
-    fn at_state<S: SoilModel>(arm: &Arm, soil: &S, trig: Trig, qd: &Vector3<f64>) -> Self {
+    pub fn at_state<S: SoilForce<T>>(
+        arm: &ArmCoeffs<T>,
+        soil: &S,
+        trig: Trig<T>,
+        qd: &[T; 3],
+    ) -> Self {
         let mut p = Self::new(arm, soil, trig, qd);
-        if let Some(Eq7::Factored(a)) = &p.eq7 {
-            p.eq7 = Some(Eq7::Inverted(a.inverted()));
+        if let Eq7::Factored(a) = &p.eq7 {
+            p.eq7 = Eq7::Inverted(a.inverted());
         }
         p
     }
 
-    /// φ̈ under the net joint torque `tau`, rad/s²; `None` on a breakdown.
+    /// φ̈ under the net joint torque `tau`, rad/s² (not to be used in the
+    /// lanes where `ok` is false).
     #[inline(always)]
-    fn phi_accel(&self, tau: &Vector3<f64>) -> Option<Vector3<f64>> {
+    fn phi_accel(&self, tau: &[T; 3]) -> [T; 3] {
         match &self.eq7 {
-            Some(Eq7::Factored(a)) => Some(a.phi_accel(tau)),
-            Some(Eq7::Inverted(i)) => Some(i.phi_accel(tau)),
-            None => None,
+            Eq7::Factored(a) => a.phi_accel(tau),
+            Eq7::Inverted(i) => i.phi_accel(tau),
         }
     }
 
-    /// dx/dt = [θ̇; θ̈] under the net joint torque `tau` (NaN on a breakdown).
-    #[inline]
-    fn derivative(&self, tau: &Vector3<f64>, qd: &Vector3<f64>, dxdt: &mut State) {
-        let qdd = match self.phi_accel(tau) {
-            Some(pdd) => joint_from_absolute(&pdd),
-            None => Vector3::repeat(f64::NAN),
-        };
-        dxdt.fixed_rows_mut::<3>(0).copy_from(qd);
-        dxdt.fixed_rows_mut::<3>(3).copy_from(&qdd);
+    /// dx/dt = [θ̇; θ̈] under the net joint torque `tau` (NaN in the lanes
+    /// of a numerical breakdown).
+    #[inline(always)]
+    pub fn derivative(&self, tau: &[T; 3], qd: &[T; 3]) -> [T; 6] {
+        let p = self.phi_accel(tau);
+        let nan = T::splat(f64::NAN);
+        let qdd = [p[0], p[1] - p[0], p[2] - p[1]].map(|v| T::select(self.ok, v, nan));
+        [qd[0], qd[1], qd[2], qdd[0], qdd[1], qdd[2]]
     }
 
-    /// The measured F_c = M_s ρ̈ + F_BK under the net torque `tau` (Eq. 4) and
-    /// F_BK alone, N; `None` on a numerical breakdown.
-    #[inline]
-    fn measured_force(&self, tau: &Vector3<f64>) -> Option<(Vector2<f64>, Vector2<f64>)> {
-        if self.m == Vector2::zeros() {
-            return Some((self.f, self.f));
+    /// The measured F_c = M_s ρ̈ + F_BK under the net torque `tau` (Eq. 4)
+    /// and F_BK alone, N, and the lanes where they could be computed (false:
+    /// a numerical breakdown with soil carried).
+    #[inline(always)]
+    pub fn measured_force(&self, tau: &[T; 3]) -> ([T; 2], [T; 2], T::Mask) {
+        let zero = T::splat(0.0);
+        let massless = self.m[0].eq(zero) & self.m[1].eq(zero);
+        if massless.all() {
+            return (self.f, self.f, T::Mask::splat(true));
         }
-        let pdd = self.phi_accel(tau)?;
-        let acc = self.jac_phi * pdd + self.jdot_qdot;
-        Some((self.m.component_mul(&acc) + self.f, self.f))
+        let pdd = self.phi_accel(tau);
+        let j = &self.jac_phi;
+        let acc: [T; 2] = std::array::from_fn(|r| {
+            j[r][0] * pdd[0] + j[r][1] * pdd[1] + j[r][2] * pdd[2] + self.jdot_qdot[r]
+        });
+        let fc =
+            std::array::from_fn(|r| T::select(massless, self.f[r], self.m[r] * acc[r] + self.f[r]));
+        (fc, self.f, massless | self.ok)
     }
 }
 
-/// The plant's right-hand side for RK4: arm + soil with τ held.
-struct PlantRhs<'a, S: SoilModel> {
-    arm: &'a Arm,
-    soil: &'a S,
+/// The net joint torque over a plant substep, per lane, N·m.
+pub trait StageTorque<T: Real> {
+    /// The torque at time `t` (s) and joint rates `qd` (rad/s).
+    fn at(&self, t: T, qd: &[T; 3]) -> [T; 3];
+}
+
+/// The held command itself (ideal actuators).
+#[derive(Debug, Clone, Copy)]
+pub struct HeldTorque<T>(pub [T; 3]);
+
+impl<T: Real> StageTorque<T> for HeldTorque<T> {
+    #[inline(always)]
+    fn at(&self, _t: T, _qd: &[T; 3]) -> [T; 3] {
+        self.0
+    }
+}
+
+/// A scalar dig's actuators: the held command, or through the actuator
+/// model (saturation, lag, friction).
+struct Actuated<'a> {
     /// Applied motor torque at the start of the control period, N·m.
     tau0: Vector3<f64>,
     /// Held command, N·m.
@@ -335,36 +364,77 @@ struct PlantRhs<'a, S: SoilModel> {
     act: &'a ActuatorParams,
     /// Whether the actuators are ideal (τ = the held command at every stage).
     ideal: bool,
-    /// Absolute angles at the start of the RK4 step, rad, and their trig:
-    /// the stages' trig follows by [`Trig::shifted`].
-    phi0: Vector3<f64>,
-    trig0: Trig,
 }
 
-impl<S: SoilModel> PlantRhs<'_, S> {
-    /// The net torque at time `t` and joint rates `qd`, N·m.
-    #[inline]
-    fn torque(&self, t: f64, qd: &Vector3<f64>) -> Vector3<f64> {
+impl StageTorque<f64> for Actuated<'_> {
+    #[inline(always)]
+    fn at(&self, t: f64, qd: &[f64; 3]) -> [f64; 3] {
         if self.ideal {
-            self.cmd
+            self.cmd.into()
         } else {
-            self.act.net(&self.tau0, &self.cmd, t - self.t0, qd)
+            self.act
+                .net(&self.tau0, &self.cmd, t - self.t0, &Vector3::from(*qd))
+                .into()
         }
     }
 }
 
-impl<S: SoilModel> OdeSystem<6> for PlantRhs<'_, S> {
+/// One RK4 substep of length `h` s of the arm + soil plant (Eqs. 4, 7) from
+/// time `t` and state `x` = [θ; θ̇] (in place), per lane: stage 1 from the
+/// plant at the state, `point`; the later stages' trig by angle sums from
+/// it ([`Trig::shifted_or_direct`]), the soil force in every stage, the
+/// torque from `tau`. Soil events are not applied (they belong after the
+/// substep).
+#[inline(always)]
+pub fn plant_substep<T: Real, S: SoilForce<T>, A: StageTorque<T>>(
+    arm: &ArmCoeffs<T>,
+    soil: &S,
+    tau: &A,
+    point: &PlantPoint<T>,
+    t: T,
+    h: T,
+    x: &mut [T; 6],
+) {
+    let q0 = [x[0], x[1], x[2]];
+    let phi0 = absolute_lanes(&q0);
+    let qd = [x[3], x[4], x[5]];
+    let k1 = point.derivative(&tau.at(t, &qd), &qd);
+    let mut f = Stages {
+        arm,
+        soil,
+        tau,
+        trig0: &point.trig,
+        phi0,
+    };
+    rk4_finish(&mut f, t, h, x, &k1);
+}
+
+/// The plant's RK4 stages 2–4 (see [`plant_substep`]).
+struct Stages<'a, T: Real, S, A> {
+    arm: &'a ArmCoeffs<T>,
+    soil: &'a S,
+    tau: &'a A,
+    /// The trig and absolute angles at the start of the substep.
+    trig0: &'a Trig<T>,
+    phi0: [T; 3],
+}
+
+impl<T: Real, S: SoilForce<T>, A: StageTorque<T>> Derivative<T, 6> for Stages<'_, T, S, A> {
     #[inline(always)]
-    fn derivative(&mut self, t: f64, x: &State, dxdt: &mut State) {
-        let q = x.fixed_rows::<3>(0).into_owned();
-        let qd = x.fixed_rows::<3>(3).into_owned();
-        let trig = self
-            .trig0
-            .shifted(&(absolute(&q) - self.phi0))
-            .unwrap_or_else(|| Trig::new(&q));
-        let tau = self.torque(t, &qd);
-        PlantPoint::new(self.arm, self.soil, trig, &qd).derivative(&tau, &qd, dxdt);
+    fn at(&mut self, t: T, x: &[T; 6]) -> [T; 6] {
+        let q = [x[0], x[1], x[2]];
+        let qd = [x[3], x[4], x[5]];
+        let phi = absolute_lanes(&q);
+        let d = std::array::from_fn(|k| phi[k] - self.phi0[k]);
+        let trig = self.trig0.shifted_or_direct(&d, &q);
+        PlantPoint::new(self.arm, self.soil, trig, &qd).derivative(&self.tau.at(t, &qd), &qd)
     }
+}
+
+/// φ = Tθ per lane (absolute link angles from joint angles).
+#[inline(always)]
+fn absolute_lanes<T: Real>(q: &[T; 3]) -> [T; 3] {
+    [q[0], q[0] + q[1], q[0] + q[1] + q[2]]
 }
 
 /// One RK4 step of the arm + soil plant (Eqs. 4, 7) of length `h` s under the
@@ -378,19 +448,21 @@ pub fn plant_rk4_step<S: SoilModel>(
     x: &mut State,
     h: f64,
 ) {
-    let q = x.fixed_rows::<3>(0).into_owned();
-    let mut rhs = PlantRhs {
-        arm,
+    let _ = rk4;
+    let mut xa: [f64; 6] = (*x).into();
+    let q = [xa[0], xa[1], xa[2]];
+    let qd = [xa[3], xa[4], xa[5]];
+    let point = PlantPoint::new(arm.coeffs(), soil, Trig::of(&q), &qd);
+    plant_substep(
+        arm.coeffs(),
         soil,
-        tau0: *tau,
-        cmd: *tau,
-        t0: 0.0,
-        act: &ActuatorParams::default(),
-        ideal: true,
-        phi0: absolute(&q),
-        trig0: Trig::new(&q),
-    };
-    rk4.step(&mut rhs, 0.0, h, x);
+        &HeldTorque((*tau).into()),
+        &point,
+        0.0,
+        h,
+        &mut xa,
+    );
+    *x = xa.into();
 }
 
 /// The measured tip force F_c = M_s ρ̈ + F_BK at (θ, θ̇) under torque `tau`
@@ -403,7 +475,9 @@ pub fn measured_force<S: SoilModel>(
     qd: &Vector3<f64>,
     tau: &Vector3<f64>,
 ) -> Option<(Vector2<f64>, Vector2<f64>)> {
-    PlantPoint::new(arm, soil, Trig::new(q), qd).measured_force(tau)
+    let p = PlantPoint::new(arm.coeffs(), soil, Trig::new(q), &(*qd).into());
+    let (fc, fbk, ok) = p.measured_force(&(*tau).into());
+    ok.then(|| (Vector2::from(fc), Vector2::from(fbk)))
 }
 
 /// Joint rates after the tip picks up the carried mass `m_add` at rest (a
@@ -500,7 +574,6 @@ pub struct Simulator {
     ctrl: AnyController,
     path: LevelTrench,
     cfg: SimConfig,
-    rk4: Rk4<6>,
     x: State,
     x0: State,
     tau_prev: Vector3<f64>,
@@ -542,14 +615,13 @@ impl Simulator {
     ) -> Result<Self> {
         let mut x0 = State::zeros();
         x0.fixed_rows_mut::<3>(0).copy_from(&q0);
-        let point = PlantPoint::at_state(&arm, &soil, Trig::new(&q0), &Vector3::zeros());
+        let point = PlantPoint::at_state(arm.coeffs(), &soil, Trig::new(&q0), &[0.0; 3]);
         let mut sim = Simulator {
             arm,
             soil,
             ctrl,
             path,
             cfg,
-            rk4: Rk4::new(),
             x: x0,
             x0,
             tau_prev: Vector3::zeros(),
@@ -586,7 +658,12 @@ impl Simulator {
         let tip = self.arm.tip(&self.q());
         self.soil.reset(&tip);
         self.trig_shifts = 0;
-        self.point = PlantPoint::at_state(&self.arm, &self.soil, Trig::new(&self.q()), &self.qd());
+        self.point = PlantPoint::at_state(
+            self.arm.coeffs(),
+            &self.soil,
+            Trig::new(&self.q()),
+            &self.qd().into(),
+        );
         self.observe()
     }
 
@@ -739,13 +816,11 @@ impl Simulator {
         } else {
             self.tau_prev
         };
-        let Some((force, force_bk)) = self
-            .point
-            .measured_force(&tau_net)
-            .filter(|(f, _)| f.iter().all(|v| v.is_finite()))
-        else {
+        let (force, force_bk, ok) = self.point.measured_force(&tau_net.into());
+        let (force, force_bk) = (Vector2::from(force), Vector2::from(force_bk));
+        if !(ok && force.iter().all(|v| v.is_finite())) {
             return Err(Error::Diverged { t, step });
-        };
+        }
         let force_sensor = self.sensor.read(t, &force);
         let input = ControlInput {
             t,
@@ -769,7 +844,7 @@ impl Simulator {
         if !out.tau.iter().all(|v| v.is_finite()) {
             return Err(Error::Diverged { t, step });
         }
-        let tip = self.point.tip;
+        let tip = Vector2::from(self.point.tip);
         let depth_err = tip[1] - p.pos[1];
         let r = &mut self.rec;
         r.step = step;
@@ -818,26 +893,24 @@ impl Simulator {
         for s in 0..n {
             let q_before = self.q();
             let elapsed = s as f64 * h;
-            {
-                let mut rhs = PlantRhs {
-                    arm: &self.arm,
-                    soil: &self.soil,
-                    tau0,
-                    cmd,
-                    t0,
-                    act,
-                    ideal: self.ideal_actuator,
-                    phi0: absolute(&q_before),
-                    trig0: self.point.trig,
-                };
-                // Stage 1 reuses the plant at the current state.
-                let mut k1 = State::zeros();
-                let qd = self.qd();
-                let tau = rhs.torque(t0 + elapsed, &qd);
-                self.point.derivative(&tau, &qd, &mut k1);
-                self.rk4
-                    .step_with_k1(&mut rhs, t0 + elapsed, h, &mut self.x, &k1);
-            }
+            let torque = Actuated {
+                tau0,
+                cmd,
+                t0,
+                act,
+                ideal: self.ideal_actuator,
+            };
+            let mut x: [f64; 6] = self.x.into();
+            plant_substep(
+                self.arm.coeffs(),
+                &self.soil,
+                &torque,
+                &self.point,
+                t0 + elapsed,
+                h,
+                &mut x,
+            );
+            self.x = x.into();
             let q = self.q();
             let qd = self.qd();
             // Finite angles, and rates within the divergence bound (NaN fails too).
@@ -881,7 +954,8 @@ impl Simulator {
                 let qd_plus = mass_change_impact(&self.arm, &q, &qd, &m_before, &m_after);
                 self.x.fixed_rows_mut::<3>(3).copy_from(&qd_plus);
             }
-            self.point = PlantPoint::at_state(&self.arm, &self.soil, trig, &self.qd());
+            self.point =
+                PlantPoint::at_state(self.arm.coeffs(), &self.soil, trig, &self.qd().into());
             if self.soil.blocked() {
                 self.acc.blocked += h;
             }

@@ -33,6 +33,7 @@
 pub mod sincos;
 
 use crate::error::{Error, Result};
+use crate::lanes::{Mask, Real};
 use nalgebra::{Matrix2x3, Matrix3, Vector2, Vector3};
 
 /// Physical parameters of the arm (Table 2 defaults).
@@ -70,19 +71,36 @@ pub enum Elbow {
     Down,
 }
 
-/// Sines and cosines of the absolute link angles, computed once and shared.
+/// Sines and cosines of the absolute link angles, computed once and shared
+/// (per lane for a batch).
 #[derive(Debug, Clone, Copy, Default)]
-pub struct Trig {
+pub struct Trig<T = f64> {
     /// sin φ_k.
-    pub s: [f64; 3],
+    pub s: [T; 3],
     /// cos φ_k.
-    pub c: [f64; 3],
+    pub c: [T; 3],
 }
 
 impl Trig {
     /// One `sin_cos` per absolute angle φ = Tθ.
     #[inline]
     pub fn new(q: &Vector3<f64>) -> Self {
+        Self::of(&[q[0], q[1], q[2]])
+    }
+
+    /// The sines and cosines at φ + δ from those at φ (see
+    /// [`Trig::shift`]); `None` for a change beyond [`Trig::SHIFT_MAX`].
+    #[inline]
+    pub fn shifted(&self, d: &Vector3<f64>) -> Option<Self> {
+        let (out, ok) = self.shift(&[d[0], d[1], d[2]]);
+        ok.then_some(out)
+    }
+}
+
+impl<T: Real> Trig<T> {
+    /// One `sin_cos` per absolute angle φ = Tθ of the joint angles `q`, rad.
+    #[inline(always)]
+    pub fn of(q: &[T; 3]) -> Self {
         let p1 = q[0];
         let p2 = p1 + q[1];
         let p3 = p2 + q[2];
@@ -96,66 +114,189 @@ impl Trig {
     }
 
     /// The sines and cosines at φ + δ from those at φ, for the small changes
-    /// `d` = δ of an RK4 stage (all |δ_k| ≤ [`Trig::SHIFT_MAX`] rad): the
-    /// angle-sum identities with sin δ and cos δ − 1 from their Taylor
-    /// series, truncated where the first omitted term is below 1e-17 of the
-    /// result (δ⁶/7! relative for sin δ, δ⁶/6! absolute for cos δ at
-    /// |δ| = 2⁻⁸), under the rounding of a direct evaluation. `None` for a
-    /// larger change (a joint faster than about 4 rad/s at h = 1 ms).
-    #[inline]
-    pub fn shifted(&self, d: &Vector3<f64>) -> Option<Self> {
-        let m = Self::SHIFT_MAX;
-        if !(d[0].abs() <= m && d[1].abs() <= m && d[2].abs() <= m) {
-            return None;
-        }
+    /// `d` = δ of an RK4 stage: the angle-sum identities with sin δ and
+    /// cos δ − 1 from their Taylor series, truncated where the first omitted
+    /// term is below 1e-17 of the result (δ⁶/7! relative for sin δ, δ⁶/6!
+    /// absolute for cos δ at |δ| = 2⁻⁸), under the rounding of a direct
+    /// evaluation. The mask is false in the lanes with a larger change (some
+    /// |δ_k| > [`Trig::SHIFT_MAX`]: a joint faster than about 4 rad/s at
+    /// h = 1 ms), whose values are then not to be used.
+    #[inline(always)]
+    pub fn shift(&self, d: &[T; 3]) -> (Self, T::Mask) {
+        let m = T::splat(Trig::SHIFT_MAX);
+        let ok = d[0].abs().le(m) & d[1].abs().le(m) & d[2].abs().le(m);
         let mut out = *self;
-        for k in 0..3 {
-            let (x, z) = (d[k], d[k] * d[k]);
+        for (k, &x) in d.iter().enumerate() {
+            let z = x * x;
             // sin δ = δ − δ³/3! + δ⁵/5!;  cos δ − 1 = −δ²/2! + δ⁴/4!.
-            let sd = x + x * z * (-1.0 / 6.0 + z * (1.0 / 120.0));
-            let cm = z * (-0.5 + z * (1.0 / 24.0));
+            let sd = x + x * z * (T::splat(-1.0 / 6.0) + z * T::splat(1.0 / 120.0));
+            let cm = z * (T::splat(-0.5) + z * T::splat(1.0 / 24.0));
             let (s, c) = (self.s[k], self.c[k]);
             out.s[k] = s + (s * cm + c * sd);
             out.c[k] = c + (c * cm - s * sd);
         }
-        Some(out)
+        (out, ok)
     }
 
-    /// The largest angle change [`Trig::shifted`] accepts, rad (2⁻⁸).
-    pub const SHIFT_MAX: f64 = 1.0 / 256.0;
+    /// The trig at joint angles `q`: shifted from this one by the change
+    /// `d` of the absolute angles where [`Trig::shift`] accepts it,
+    /// evaluated directly ([`Trig::of`]) in the other lanes.
+    #[inline(always)]
+    pub fn shifted_or_direct(&self, d: &[T; 3], q: &[T; 3]) -> Self {
+        let (out, ok) = self.shift(d);
+        if ok.all() {
+            return out;
+        }
+        Self::select(ok, &out, &Self::of(q))
+    }
+
+    /// Per lane: `a` where `m` is true, else `b`.
+    #[inline(always)]
+    pub fn select(m: T::Mask, a: &Self, b: &Self) -> Self {
+        Trig {
+            s: std::array::from_fn(|k| T::select(m, a.s[k], b.s[k])),
+            c: std::array::from_fn(|k| T::select(m, a.c[k], b.c[k])),
+        }
+    }
 
     /// sin(φ_j − φ_k) by the angle-difference identity.
-    #[inline]
-    pub fn sin_diff(&self, j: usize, k: usize) -> f64 {
+    #[inline(always)]
+    pub fn sin_diff(&self, j: usize, k: usize) -> T {
         self.s[j] * self.c[k] - self.c[j] * self.s[k]
     }
 
     /// cos(φ_j − φ_k) by the angle-difference identity.
-    #[inline]
-    pub fn cos_diff(&self, j: usize, k: usize) -> f64 {
+    #[inline(always)]
+    pub fn cos_diff(&self, j: usize, k: usize) -> T {
         self.c[j] * self.c[k] + self.s[j] * self.s[k]
     }
 }
 
-/// Everything the dynamics need at one state, in absolute-angle coordinates.
+impl Trig {
+    /// The largest angle change [`Trig::shift`] accepts, rad (2⁻⁸).
+    pub const SHIFT_MAX: f64 = 1.0 / 256.0;
+}
+
+/// Everything the dynamics need at one state, in absolute-angle
+/// coordinates (per lane for a batch).
 #[derive(Debug, Clone, Copy, Default)]
-pub struct ArmEval {
-    /// Inertia matrix in φ coordinates H(φ), kg·m².
-    pub h: Matrix3<f64>,
+pub struct ArmEval<T = f64> {
+    /// Inertia matrix in φ coordinates H(φ), rows, kg·m².
+    pub h: [[T; 3]; 3],
     /// Velocity-product vector c_φ, N·m.
-    pub c: Vector3<f64>,
+    pub c: [T; 3],
     /// Gravity vector G_φ, N·m.
-    pub g: Vector3<f64>,
+    pub g: [T; 3],
     /// Tip position, m.
-    pub tip: Vector2<f64>,
-    /// Tip Jacobian with respect to φ, m/rad.
-    pub jac_phi: Matrix2x3<f64>,
+    pub tip: [T; 2],
+    /// Tip Jacobian with respect to φ, rows (x, y), m/rad.
+    pub jac_phi: [[T; 3]; 2],
     /// Absolute angular rates φ̇, rad/s.
-    pub phid: Vector3<f64>,
+    pub phid: [T; 3],
     /// Tip velocity, m/s.
-    pub tip_vel: Vector2<f64>,
+    pub tip_vel: [T; 2],
     /// J̇θ̇ (tip acceleration at zero joint acceleration), m/s².
-    pub jdot_qdot: Vector2<f64>,
+    pub jdot_qdot: [T; 2],
+}
+
+impl ArmEval {
+    /// H(φ) as a matrix, kg·m².
+    pub fn h_matrix(&self) -> Matrix3<f64> {
+        Matrix3::from_fn(|r, c| self.h[r][c])
+    }
+
+    /// J_φ as a matrix, m/rad.
+    pub fn jac_phi_matrix(&self) -> Matrix2x3<f64> {
+        Matrix2x3::from_fn(|r, c| self.jac_phi[r][c])
+    }
+}
+
+/// The constant coefficients of the arm's M, C and G (see the module docs)
+/// and its link lengths, per lane for a batch.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ArmCoeffs<T = f64> {
+    /// Inertia coefficients a_jk (symmetric), kg·m².
+    pub a: [[T; 3]; 3],
+    /// Gravity coefficients g·b_k, N·m.
+    pub gb: [T; 3],
+    /// Link lengths l_k, m.
+    pub l: [T; 3],
+    /// 1/(2 l1 l2) for the law of cosines of the IK, 1/m².
+    pub inv_2l1l2: T,
+}
+
+impl<T: Real> ArmCoeffs<T> {
+    /// Lane i from the coefficients `f(i)` of one arm.
+    #[inline]
+    pub fn from_fn(f: impl Fn(usize) -> ArmCoeffs<f64>) -> Self {
+        ArmCoeffs {
+            a: std::array::from_fn(|r| std::array::from_fn(|c| T::from_fn(|i| f(i).a[r][c]))),
+            gb: std::array::from_fn(|k| T::from_fn(|i| f(i).gb[k])),
+            l: std::array::from_fn(|k| T::from_fn(|i| f(i).l[k])),
+            inv_2l1l2: T::from_fn(|i| f(i).inv_2l1l2),
+        }
+    }
+
+    /// The tip from the trig of the absolute angles (forward kinematics), m.
+    #[inline(always)]
+    pub fn tip(&self, tr: &Trig<T>) -> [T; 2] {
+        let l = &self.l;
+        [
+            l[0] * tr.c[0] + l[1] * tr.c[1] + l[2] * tr.c[2],
+            l[0] * tr.s[0] + l[1] * tr.s[1] + l[2] * tr.s[2],
+        ]
+    }
+
+    /// Evaluates, at the pose whose absolute angles have the sines and
+    /// cosines `tr` and at joint rates `qd`, the φ-coordinate inertia
+    /// matrix, velocity and gravity terms, the tip, its Jacobian, velocity
+    /// and J̇θ̇ — everything a plant stage needs.
+    #[inline(always)]
+    pub fn eval(&self, tr: &Trig<T>, qd: &[T; 3]) -> ArmEval<T> {
+        let [s1, s2, s3] = tr.s;
+        let [c1, c2, c3] = tr.c;
+        let [l1, l2, l3] = self.l;
+        let a = &self.a;
+        let (a12, a13, a23) = (a[0][1], a[0][2], a[1][2]);
+        // φ̇ = T θ̇.
+        let p1 = qd[0];
+        let p2 = p1 + qd[1];
+        let p3 = p2 + qd[2];
+        // cos and sin of φ_j − φ_k by the angle-difference identities.
+        let (k12, k13, k23) = (tr.cos_diff(0, 1), tr.cos_diff(0, 2), tr.cos_diff(1, 2));
+        let (n12, n13, n23) = (tr.sin_diff(0, 1), tr.sin_diff(0, 2), tr.sin_diff(1, 2));
+        let (h12, h13, h23) = (a12 * k12, a13 * k13, a23 * k23);
+        let h = [
+            [a[0][0], h12, h13],
+            [h12, a[1][1], h23],
+            [h13, h23, a[2][2]],
+        ];
+        let (w1, w2, w3) = (p1 * p1, p2 * p2, p3 * p3);
+        // c_φ,j = Σ_k a_jk sin(φ_j − φ_k) φ̇_k², with sin(φ_k − φ_j) = −sin(φ_j − φ_k).
+        let (b12, b13, b23) = (a12 * n12, a13 * n13, a23 * n23);
+        let c = [
+            b12 * w2 + b13 * w3,
+            b23 * w3 - b12 * w1,
+            -(b13 * w1 + b23 * w2),
+        ];
+        let g = [self.gb[0] * c1, self.gb[1] * c2, self.gb[2] * c3];
+        // Link vectors l_k (cos φ_k, sin φ_k): the tip, J_φ, the tip velocity and J̇θ̇.
+        let (x1, x2, x3) = (l1 * c1, l2 * c2, l3 * c3);
+        let (y1, y2, y3) = (l1 * s1, l2 * s2, l3 * s3);
+        ArmEval {
+            h,
+            c,
+            g,
+            tip: [x1 + x2 + x3, y1 + y2 + y3],
+            jac_phi: [[-y1, -y2, -y3], [x1, x2, x3]],
+            phid: [p1, p2, p3],
+            tip_vel: [-(y1 * p1 + y2 * p2 + y3 * p3), x1 * p1 + x2 * p2 + x3 * p3],
+            jdot_qdot: [
+                -(x1 * w1 + x2 * w2 + x3 * w3),
+                -(y1 * w1 + y2 * w2 + y3 * w3),
+            ],
+        }
+    }
 }
 
 /// A closed-form IK solution, kept as the wrist point and the elbow angle's
@@ -276,12 +417,8 @@ impl IkSolution {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Arm {
     params: ArmParams,
-    /// Inertia coefficients a_jk (symmetric), kg·m².
-    a: Matrix3<f64>,
-    /// Gravity coefficients g·b_k, N·m.
-    gb: Vector3<f64>,
-    /// 1/(2 l1 l2) for the law of cosines of the IK, 1/m².
-    inv_2l1l2: f64,
+    /// The constant coefficients of M, C and G, and the link lengths.
+    coef: ArmCoeffs,
 }
 
 impl Default for Arm {
@@ -363,19 +500,27 @@ impl Arm {
         let a12 = l1 * b2;
         let a13 = l1 * b3;
         let a23 = l2 * b3;
-        let a = Matrix3::new(a11, a12, a13, a12, a22, a23, a13, a23, a33);
-        let gb = Vector3::new(b1, b2, b3) * params.gravity;
+        let g = params.gravity;
         Ok(Arm {
             params,
-            a,
-            gb,
-            inv_2l1l2: 1.0 / (2.0 * l1 * l2),
+            coef: ArmCoeffs {
+                a: [[a11, a12, a13], [a12, a22, a23], [a13, a23, a33]],
+                gb: [b1 * g, b2 * g, b3 * g],
+                l: [l1, l2, l3],
+                inv_2l1l2: 1.0 / (2.0 * l1 * l2),
+            },
         })
     }
 
     /// The parameters this arm was built from.
     pub fn params(&self) -> &ArmParams {
         &self.params
+    }
+
+    /// The constant coefficients of its M, C and G, and its link lengths.
+    #[inline]
+    pub fn coeffs(&self) -> &ArmCoeffs {
+        &self.coef
     }
 
     /// Link lengths, m.
@@ -404,18 +549,14 @@ impl Arm {
     /// Forward kinematics of the bucket tip from the trig of the absolute angles, m.
     #[inline]
     pub fn tip_from(&self, tr: &Trig) -> Vector2<f64> {
-        let l = self.lengths();
-        Vector2::new(
-            l[0] * tr.c[0] + l[1] * tr.c[1] + l[2] * tr.c[2],
-            l[0] * tr.s[0] + l[1] * tr.s[1] + l[2] * tr.s[2],
-        )
+        Vector2::from(self.coef.tip(tr))
     }
 
     /// Tip Jacobian ∂p/∂θ (2×3), m/rad.
     pub fn jacobian(&self, q: &Vector3<f64>) -> Matrix2x3<f64> {
         let mut e = ArmEval::default();
         self.eval(q, &Vector3::zeros(), &mut e);
-        let jp = e.jac_phi;
+        let jp = e.jac_phi_matrix();
         // J_θ = J_φ T: column k sums columns k..3 of J_φ.
         let mut j = jp;
         for r in 0..2 {
@@ -446,7 +587,7 @@ impl Arm {
     pub fn jdot_qdot(&self, q: &Vector3<f64>, qd: &Vector3<f64>) -> Vector2<f64> {
         let mut e = ArmEval::default();
         self.eval(q, qd, &mut e);
-        e.jdot_qdot
+        Vector2::from(e.jdot_qdot)
     }
 
     /// Closed-form inverse kinematics: joint angles that put the tip at
@@ -480,7 +621,7 @@ impl Arm {
     #[inline(always)]
     fn elbow_cos(&self, wx: f64, wy: f64) -> f64 {
         let [l1, l2, _] = self.lengths();
-        (wx * wx + wy * wy - l1 * l1 - l2 * l2) * self.inv_2l1l2
+        (wx * wx + wy * wy - l1 * l1 - l2 * l2) * self.coef.inv_2l1l2
     }
 
     /// [`Arm::ik`] with (sin φ, cos φ) given, returning the solution as
@@ -536,57 +677,14 @@ impl Arm {
     /// (e.g. shared with other work at the same pose, or [`Trig::shifted`]).
     #[inline]
     pub fn eval_trig(&self, tr: &Trig, qd: &Vector3<f64>, out: &mut ArmEval) {
-        let [s1, s2, s3] = tr.s;
-        let [c1, c2, c3] = tr.c;
-        let [l1, l2, l3] = self.params.link_length;
-        let a = &self.a;
-        let (a12, a13, a23) = (a[(0, 1)], a[(0, 2)], a[(1, 2)]);
-        // φ̇ = T θ̇.
-        let p1 = qd[0];
-        let p2 = p1 + qd[1];
-        let p3 = p2 + qd[2];
-        // cos and sin of φ_j − φ_k by the angle-difference identities.
-        let (k12, k13, k23) = (tr.cos_diff(0, 1), tr.cos_diff(0, 2), tr.cos_diff(1, 2));
-        let (n12, n13, n23) = (tr.sin_diff(0, 1), tr.sin_diff(0, 2), tr.sin_diff(1, 2));
-        let (h12, h13, h23) = (a12 * k12, a13 * k13, a23 * k23);
-        out.h = Matrix3::new(
-            a[(0, 0)],
-            h12,
-            h13,
-            h12,
-            a[(1, 1)],
-            h23,
-            h13,
-            h23,
-            a[(2, 2)],
-        );
-        let (w1, w2, w3) = (p1 * p1, p2 * p2, p3 * p3);
-        // c_φ,j = Σ_k a_jk sin(φ_j − φ_k) φ̇_k², with sin(φ_k − φ_j) = −sin(φ_j − φ_k).
-        let (b12, b13, b23) = (a12 * n12, a13 * n13, a23 * n23);
-        out.c = Vector3::new(
-            b12 * w2 + b13 * w3,
-            b23 * w3 - b12 * w1,
-            -(b13 * w1 + b23 * w2),
-        );
-        out.g = Vector3::new(self.gb[0] * c1, self.gb[1] * c2, self.gb[2] * c3);
-        // Link vectors l_k (cos φ_k, sin φ_k): the tip, J_φ, the tip velocity and J̇θ̇.
-        let (x1, x2, x3) = (l1 * c1, l2 * c2, l3 * c3);
-        let (y1, y2, y3) = (l1 * s1, l2 * s2, l3 * s3);
-        out.tip = Vector2::new(x1 + x2 + x3, y1 + y2 + y3);
-        out.jac_phi = Matrix2x3::new(-y1, -y2, -y3, x1, x2, x3);
-        out.phid = Vector3::new(p1, p2, p3);
-        out.tip_vel = Vector2::new(-(y1 * p1 + y2 * p2 + y3 * p3), x1 * p1 + x2 * p2 + x3 * p3);
-        out.jdot_qdot = Vector2::new(
-            -(x1 * w1 + x2 * w2 + x3 * w3),
-            -(y1 * w1 + y2 * w2 + y3 * w3),
-        );
+        *out = self.coef.eval(tr, &[qd[0], qd[1], qd[2]]);
     }
 
     /// Inertia matrix M(θ) in joint coordinates, kg·m².
     pub fn mass_matrix(&self, q: &Vector3<f64>) -> Matrix3<f64> {
         let mut e = ArmEval::default();
         self.eval(q, &Vector3::zeros(), &mut e);
-        congruence(&e.h)
+        congruence(&e.h_matrix())
     }
 
     /// Coriolis/centripetal matrix C(θ,θ̇) (Christoffel form: Ṁ − 2C is skew), N·m·s.
@@ -597,7 +695,7 @@ impl Arm {
         for j in 0..3 {
             for k in 0..3 {
                 if j != k {
-                    cp[(j, k)] = self.a[(j, k)] * tr.sin_diff(j, k) * phid[k];
+                    cp[(j, k)] = self.coef.a[j][k] * tr.sin_diff(j, k) * phid[k];
                 }
             }
         }
@@ -608,16 +706,16 @@ impl Arm {
     pub fn coriolis(&self, q: &Vector3<f64>, qd: &Vector3<f64>) -> Vector3<f64> {
         let mut e = ArmEval::default();
         self.eval(q, qd, &mut e);
-        t_transpose(&e.c)
+        t_transpose(&Vector3::from(e.c))
     }
 
     /// Gravity torques G(θ), N·m.
     pub fn gravity(&self, q: &Vector3<f64>) -> Vector3<f64> {
         let tr = Trig::new(q);
         t_transpose(&Vector3::new(
-            self.gb[0] * tr.c[0],
-            self.gb[1] * tr.c[1],
-            self.gb[2] * tr.c[2],
+            self.coef.gb[0] * tr.c[0],
+            self.coef.gb[1] * tr.c[1],
+            self.coef.gb[2] * tr.c[2],
         ))
     }
 
@@ -629,7 +727,8 @@ impl Arm {
     /// Potential energy g Σ b_k sin φ_k (zero with every link horizontal), J.
     pub fn potential_energy(&self, q: &Vector3<f64>) -> f64 {
         let tr = Trig::new(q);
-        self.gb[0] * tr.s[0] + self.gb[1] * tr.s[1] + self.gb[2] * tr.s[2]
+        let gb = &self.coef.gb;
+        gb[0] * tr.s[0] + gb[1] * tr.s[1] + gb[2] * tr.s[2]
     }
 
     /// Joint accelerations of the free arm (no soil): M θ̈ = τ − Cθ̇ − G − Jᵀ f_tip.
@@ -671,62 +770,64 @@ pub fn accel_phi(
     m_add: &Vector2<f64>,
     f_resist: &Vector2<f64>,
 ) -> Option<Vector3<f64>> {
-    Accel::new(e, m_add, f_resist).map(|a| a.phi_accel(tau))
+    let (a, ok) = Accel::factor(e, &[m_add[0], m_add[1]], &[f_resist[0], f_resist[1]]);
+    ok.then(|| Vector3::from(a.phi_accel(&[tau[0], tau[1], tau[2]])))
 }
 
 /// Eq. 7 at one state, factored: gives φ̈ for any torque with one
 /// triangular solve (see [`accel_phi`] for the equation).
-#[derive(Debug, Clone, Copy)]
-pub struct Accel {
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Accel<T = f64> {
     /// LDLᵀ of H + J_φᵀ M_s J_φ, kg·m².
-    factor: Spd3,
+    factor: Spd3<T>,
     /// −c_φ − G_φ − J_φᵀ (M_s J̇θ̇ + f_resist), N·m.
-    base: Vector3<f64>,
+    base: [T; 3],
 }
 
-impl Accel {
+impl<T: Real> Accel<T> {
     /// Factors Eq. 7 at the state of `e` with carried mass `m_add` (kg per
-    /// axis) and resisting force `f_resist` (N); `None` if the matrix is not
-    /// positive definite.
-    #[inline]
-    pub fn new(e: &ArmEval, m_add: &Vector2<f64>, f_resist: &Vector2<f64>) -> Option<Self> {
-        let f = Vector2::new(
+    /// axis) and resisting force `f_resist` (N); the mask is false in the
+    /// lanes where the matrix is not positive definite (their values are
+    /// not to be used).
+    #[inline(always)]
+    pub fn factor(e: &ArmEval<T>, m_add: &[T; 2], f_resist: &[T; 2]) -> (Self, T::Mask) {
+        let f = [
             m_add[0] * e.jdot_qdot[0] + f_resist[0],
             m_add[1] * e.jdot_qdot[1] + f_resist[1],
-        );
-        let base = -(e.c + e.g) - e.jac_phi.transpose() * f;
-        let h = &e.h;
+        ];
         let j = &e.jac_phi;
+        let base = std::array::from_fn(|i| -(e.c[i] + e.g[i]) - (j[0][i] * f[0] + j[1][i] * f[1]));
+        let h = &e.h;
         let (mx, my) = (m_add[0], m_add[1]);
         // H + J_φᵀ diag(m) J_φ, lower triangle, entry by entry.
-        let (xj0, xj1, xj2) = (mx * j[(0, 0)], mx * j[(0, 1)], mx * j[(0, 2)]);
-        let (yj0, yj1, yj2) = (my * j[(1, 0)], my * j[(1, 1)], my * j[(1, 2)]);
-        let added = |xr: f64, yr: f64, c: usize| xr * j[(0, c)] + yr * j[(1, c)];
+        let (xj0, xj1, xj2) = (mx * j[0][0], mx * j[0][1], mx * j[0][2]);
+        let (yj0, yj1, yj2) = (my * j[1][0], my * j[1][1], my * j[1][2]);
+        let added = |xr: T, yr: T, c: usize| xr * j[0][c] + yr * j[1][c];
         let lower = [
-            h[(0, 0)] + added(xj0, yj0, 0),
-            h[(1, 0)] + added(xj1, yj1, 0),
-            h[(2, 0)] + added(xj2, yj2, 0),
-            h[(1, 1)] + added(xj1, yj1, 1),
-            h[(2, 1)] + added(xj2, yj2, 1),
-            h[(2, 2)] + added(xj2, yj2, 2),
+            h[0][0] + added(xj0, yj0, 0),
+            h[1][0] + added(xj1, yj1, 0),
+            h[2][0] + added(xj2, yj2, 0),
+            h[1][1] + added(xj1, yj1, 1),
+            h[2][1] + added(xj2, yj2, 1),
+            h[2][2] + added(xj2, yj2, 2),
         ];
-        Some(Accel {
-            factor: Spd3::factor_lower(lower)?,
-            base,
-        })
+        let (factor, ok) = Spd3::factor_lower(lower);
+        (Accel { factor, base }, ok)
     }
 
     /// φ̈ under joint torques `tau` (N·m), rad/s².
-    #[inline]
-    pub fn phi_accel(&self, tau: &Vector3<f64>) -> Vector3<f64> {
-        self.factor.solve(&(phi_torque(tau) + self.base))
+    #[inline(always)]
+    pub fn phi_accel(&self, tau: &[T; 3]) -> [T; 3] {
+        let t = phi_torque(tau);
+        self.factor
+            .solve(&std::array::from_fn(|i| t[i] + self.base[i]))
     }
 
     /// The same with the inverse of the inertia matrix formed explicitly:
     /// each φ̈ is then one product with a short dependency chain (for a
     /// state whose acceleration is wanted under more than one torque).
-    #[inline]
-    pub fn inverted(&self) -> AccelInv {
+    #[inline(always)]
+    pub fn inverted(&self) -> AccelInv<T> {
         AccelInv {
             inv: self.factor.inverse(),
             base: self.base,
@@ -736,81 +837,85 @@ impl Accel {
 
 /// The joint torques τ as generalised forces of the absolute angles φ
 /// (τ = Tᵀ q_φ, T lower-triangular ones), N·m.
-#[inline]
-fn phi_torque(tau: &Vector3<f64>) -> Vector3<f64> {
-    Vector3::new(tau[0] - tau[1], tau[1] - tau[2], tau[2])
+#[inline(always)]
+fn phi_torque<T: Real>(tau: &[T; 3]) -> [T; 3] {
+    [tau[0] - tau[1], tau[1] - tau[2], tau[2]]
 }
 
 /// [`Accel`] with (H + J_φᵀ M_s J_φ)⁻¹ formed from its LDLᵀ factors.
-#[derive(Debug, Clone, Copy)]
-pub struct AccelInv {
-    /// The inverse, symmetric.
-    inv: Matrix3<f64>,
+#[derive(Debug, Clone, Copy, Default)]
+pub struct AccelInv<T = f64> {
+    /// The inverse (symmetric), rows.
+    inv: [[T; 3]; 3],
     /// The torque-independent right-hand side, N·m.
-    base: Vector3<f64>,
+    base: [T; 3],
 }
 
-impl AccelInv {
+impl<T: Real> AccelInv<T> {
     /// φ̈ under joint torques `tau` (N·m), rad/s².
-    #[inline]
-    pub fn phi_accel(&self, tau: &Vector3<f64>) -> Vector3<f64> {
-        self.inv * (phi_torque(tau) + self.base)
+    #[inline(always)]
+    pub fn phi_accel(&self, tau: &[T; 3]) -> [T; 3] {
+        let t = phi_torque(tau);
+        let v: [T; 3] = std::array::from_fn(|i| t[i] + self.base[i]);
+        let a = &self.inv;
+        std::array::from_fn(|i| a[i][0] * v[0] + a[i][1] * v[1] + a[i][2] * v[2])
     }
 }
 
 /// The LDLᵀ factorisation of a symmetric positive-definite 3×3 matrix, on
 /// the stack (three divisions, no square root).
-#[derive(Debug, Clone, Copy)]
-pub struct Spd3 {
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Spd3<T = f64> {
     /// 1/d_1, 1/d_2, 1/d_3 (the inverse pivots).
-    inv_d: [f64; 3],
+    inv_d: [T; 3],
     /// l_21, l_31, l_32 (the unit lower factor).
-    l: [f64; 3],
+    l: [T; 3],
 }
 
 impl Spd3 {
     /// Factors `a` (its lower triangle is read); `None` if it is not positive definite.
     #[inline]
     pub fn factor(a: &Matrix3<f64>) -> Option<Self> {
-        Self::factor_lower([
+        let (f, ok) = Self::factor_lower([
             a[(0, 0)],
             a[(1, 0)],
             a[(2, 0)],
             a[(1, 1)],
             a[(2, 1)],
             a[(2, 2)],
-        ])
+        ]);
+        ok.then_some(f)
     }
+}
 
-    /// Factors the matrix whose lower triangle is (a11, a21, a31, a22, a32, a33).
-    #[inline]
-    pub fn factor_lower([a11, a21, a31, a22, a32, a33]: [f64; 6]) -> Option<Self> {
-        if !(a11 > 0.0) {
-            return None;
-        }
-        let i1 = 1.0 / a11;
+impl<T: Real> Spd3<T> {
+    /// Factors the matrix whose lower triangle is (a11, a21, a31, a22, a32,
+    /// a33); the mask is false in the lanes where it is not positive
+    /// definite (a pivot not > 0; their values are not to be used).
+    #[inline(always)]
+    pub fn factor_lower([a11, a21, a31, a22, a32, a33]: [T; 6]) -> (Self, T::Mask) {
+        let zero = T::splat(0.0);
+        let i1 = T::splat(1.0) / a11;
         let l21 = a21 * i1;
         let l31 = a31 * i1;
         let d2 = a22 - l21 * a21;
-        if !(d2 > 0.0) {
-            return None;
-        }
-        let i2 = 1.0 / d2;
+        let i2 = T::splat(1.0) / d2;
         let e32 = a32 - l31 * a21;
         let l32 = e32 * i2;
         let d3 = a33 - l31 * a31 - l32 * e32;
-        if !(d3 > 0.0) {
-            return None;
-        }
-        Some(Spd3 {
-            inv_d: [i1, i2, 1.0 / d3],
-            l: [l21, l31, l32],
-        })
+        let ok = a11.gt(zero) & d2.gt(zero) & d3.gt(zero);
+        (
+            Spd3 {
+                inv_d: [i1, i2, T::splat(1.0) / d3],
+                l: [l21, l31, l32],
+            },
+            ok,
+        )
     }
 
-    /// A⁻¹ = L⁻ᵀ D⁻¹ L⁻¹, with L⁻¹ of the unit lower-triangular L in closed form.
-    #[inline]
-    pub fn inverse(&self) -> Matrix3<f64> {
+    /// A⁻¹ = L⁻ᵀ D⁻¹ L⁻¹ (rows), with L⁻¹ of the unit lower-triangular L in closed form.
+    #[inline(always)]
+    pub fn inverse(&self) -> [[T; 3]; 3] {
         let [i1, i2, i3] = self.inv_d;
         let [l21, l31, l32] = self.l;
         // L⁻¹ = [1 0 0; m21 1 0; m31 m32 1].
@@ -820,12 +925,12 @@ impl Spd3 {
         let a21 = m21 * i2 + m32 * a31;
         let a11 = i1 + m21 * m21 * i2 + m31 * a31;
         let a22 = i2 + m32 * a32;
-        Matrix3::new(a11, a21, a31, a21, a22, a32, a31, a32, i3)
+        [[a11, a21, a31], [a21, a22, a32], [a31, a32, i3]]
     }
 
     /// Solves A x = b.
-    #[inline]
-    pub fn solve(&self, b: &Vector3<f64>) -> Vector3<f64> {
+    #[inline(always)]
+    pub fn solve(&self, b: &[T; 3]) -> [T; 3] {
         let [i1, i2, i3] = self.inv_d;
         let [l21, l31, l32] = self.l;
         // L y = b, then D z = y, then Lᵀ x = z.
@@ -835,7 +940,7 @@ impl Spd3 {
         let x3 = y3 * i3;
         let x2 = y2 * i2 - l32 * x3;
         let x1 = y1 * i1 - l21 * x2 - l31 * x3;
-        Vector3::new(x1, x2, x3)
+        [x1, x2, x3]
     }
 }
 
@@ -843,7 +948,7 @@ impl Spd3 {
 /// factorisation on the stack; `None` if A is not positive definite.
 #[inline]
 pub fn solve_spd3(a: &Matrix3<f64>, b: &Vector3<f64>) -> Option<Vector3<f64>> {
-    Spd3::factor(a).map(|f| f.solve(b))
+    Spd3::factor(a).map(|f| Vector3::from(f.solve(&[b[0], b[1], b[2]])))
 }
 
 /// Effective tip mass along x and y, 1/(J M⁻¹ Jᵀ)_ii, of an arm whose joint
@@ -963,7 +1068,7 @@ mod tests {
             mats.push(arm.mass_matrix(&q));
         }
         for a in mats {
-            let inv = Spd3::factor(&a).unwrap().inverse();
+            let inv = Matrix3::from_fn(|r, c| Spd3::factor(&a).unwrap().inverse()[r][c]);
             let err = (inv * a - Matrix3::identity()).amax();
             let kappa = a.norm() * inv.norm();
             assert!(err < 4.0 * f64::EPSILON * kappa, "err {err:e}, κ {kappa:e}");

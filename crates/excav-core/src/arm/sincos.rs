@@ -11,6 +11,8 @@
 // The fdlibm constants are written as printed in its sources.
 #![allow(clippy::excessive_precision)]
 
+use crate::lanes::{Mask, Real};
+
 /// 2/π.
 const INV_PIO2: f64 = std::f64::consts::FRAC_2_PI;
 /// π/2 in three parts: the first 33 bits, the next 33, and the rest.
@@ -34,30 +36,38 @@ const C4: f64 = -2.755_731_435_139_066_330_35e-7;
 const C5: f64 = 2.087_572_321_298_174_827_90e-9;
 const C6: f64 = -1.135_964_755_778_819_482_65e-11;
 
-/// (sin x, cos x).
+/// (sin x, cos x), per lane; |x| ≥ 1e5, infinities and NaN go to the
+/// standard library (only the lanes that hold them).
 #[inline(always)]
-pub fn sin_cos(x: f64) -> (f64, f64) {
-    if !(x.abs() < 1.0e5) {
-        return x.sin_cos();
-    }
-    let t = x * INV_PIO2 + ROUND;
-    let quadrant = t.to_bits();
-    let n = t - ROUND;
-    let r = ((x - n * PIO2_1) - n * PIO2_2) - n * PIO2_3;
+pub fn sin_cos<T: Real>(x: T) -> (T, T) {
+    let k = T::splat;
+    let t = x * k(INV_PIO2) + k(ROUND);
+    let n = t - k(ROUND);
+    let r = ((x - n * k(PIO2_1)) - n * k(PIO2_2)) - n * k(PIO2_3);
     let z = r * r;
     // __kernel_sin(r, 0, 0)
-    let s = r + r * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))));
+    let s = r + r * z * (k(S1) + z * (k(S2) + z * (k(S3) + z * (k(S4) + z * (k(S5) + z * k(S6))))));
     // __kernel_cos(r, 0)
-    let poly = z * z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6)))));
-    let hz = 0.5 * z;
-    let w = 1.0 - hz;
-    let c = w + (((1.0 - w) - hz) + poly);
-    // Quadrant k = n mod 4: (s, c), (c, −s), (−s, −c), (−c, s).
-    let swap = quadrant & 1 == 1;
-    let (ss, cc) = if swap { (c, s) } else { (s, c) };
-    let sign_s = if quadrant & 2 == 2 { -1.0 } else { 1.0 };
-    let sign_c = if (quadrant + 1) & 2 == 2 { -1.0 } else { 1.0 };
-    (sign_s * ss, sign_c * cc)
+    let poly = z * z * (k(C1) + z * (k(C2) + z * (k(C3) + z * (k(C4) + z * (k(C5) + z * k(C6))))));
+    let hz = k(0.5) * z;
+    let w = k(1.0) - hz;
+    let c = w + (((k(1.0) - w) - hz) + poly);
+    // Quadrant n mod 4 (the low bits of t): (s, c), (c, −s), (−s, −c), (−c, s).
+    let swap = t.bit(0);
+    let neg_s = t.bit(1);
+    let neg_c = neg_s ^ swap;
+    let (ss, cc) = (T::select(swap, c, s), T::select(swap, s, c));
+    let one = k(1.0);
+    let mut out = (
+        T::select(neg_s, -one, one) * ss,
+        T::select(neg_c, -one, one) * cc,
+    );
+    let far = !x.abs().lt(k(1.0e5));
+    if far.any() {
+        out.0 = T::select(far, x.map(f64::sin), out.0);
+        out.1 = T::select(far, x.map(f64::cos), out.1);
+    }
+    out
 }
 
 #[cfg(test)]
@@ -93,7 +103,7 @@ pub const ATAN_KERNEL_MAX: f64 = 7.0 / 16.0;
 /// the angle errors of the compliance command sit on the chain from the
 /// measured force to the torque).
 #[inline(always)]
-pub fn atan_kernel(t: f64) -> f64 {
+pub fn atan_kernel<T: Real>(t: T) -> T {
     const AT: [f64; 11] = [
         3.333_333_333_333_293_180_27e-1,
         -1.999_999_999_987_648_324_76e-1,
@@ -111,10 +121,11 @@ pub fn atan_kernel(t: f64) -> f64 {
     let z2 = z * z;
     let z4 = z2 * z2;
     let z8 = z4 * z4;
-    let pair = |i: usize| AT[i] + z * AT[i + 1];
+    let a = |i: usize| T::splat(AT[i]);
+    let pair = |i: usize| a(i) + z * a(i + 1);
     let q0 = pair(0) + z2 * pair(2);
     let q1 = pair(4) + z2 * pair(6);
-    let q2 = pair(8) + z2 * AT[10];
+    let q2 = pair(8) + z2 * a(10);
     let p = (q0 + z4 * q1) + z8 * q2;
     t - (t * z) * p
 }

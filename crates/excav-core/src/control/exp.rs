@@ -7,6 +7,8 @@
 // the nearest double).
 #![allow(clippy::excessive_precision)]
 
+use crate::lanes::{Mask, Real};
+
 /// 2^(j/32), j = 0..31, each the double nearest the exact value.
 const EXP2_J32: [f64; 32] = [
     1.0,
@@ -52,32 +54,42 @@ const LN2_32_LO: f64 = 1.908_214_929_270_587_700_02e-10 / 32.0;
 /// 1.5 × 2^52: adding and subtracting it rounds to the nearest integer.
 const ROUND: f64 = 6_755_399_441_055_744.0;
 
-/// e^x, within about an ulp; |x| > 708 (where 2^k leaves the normal range),
-/// infinities and NaN go to the standard library.
+/// 2^(k/32) for the k that `t` = x·32/ln2 + 1.5·2^52 holds in its low bits:
+/// 2^(k >> 5) · 2^((k & 31)/32), the table entry with k >> 5 added to its
+/// exponent field (a table look-up per lane).
 #[inline(always)]
-pub fn exp(x: f64) -> f64 {
-    if !(x.abs() <= 708.0) {
-        return x.exp();
-    }
-    // x = (k/32) ln 2 + r, |r| ≤ ln2/64 (Cody–Waite).
-    let t = x * INV_LN2_32 + ROUND;
+fn scale_of(t: f64) -> f64 {
     let k = t.to_bits().wrapping_sub(ROUND.to_bits()) as i64;
-    let kd = t - ROUND;
-    let r = (x - kd * LN2_32_HI) - kd * LN2_32_LO;
-    // 2^(k/32) = 2^(k >> 5) · 2^((k & 31)/32): the table entry with k >> 5
-    // added to its exponent field.
     let m = k >> 5;
-    let scale = f64::from_bits(
+    f64::from_bits(
         EXP2_J32[(k & 31) as usize]
             .to_bits()
             .wrapping_add((m as u64) << 52),
-    );
+    )
+}
+
+/// e^x per lane, within about an ulp; |x| > 708 (where 2^k leaves the
+/// normal range), infinities and NaN go to the standard library (only the
+/// lanes that hold them).
+#[inline(always)]
+pub fn exp<T: Real>(x: T) -> T {
+    let c = T::splat;
+    // x = (k/32) ln 2 + r, |r| ≤ ln2/64 (Cody–Waite).
+    let t = x * c(INV_LN2_32) + c(ROUND);
+    let kd = t - c(ROUND);
+    let r = (x - kd * c(LN2_32_HI)) - kd * c(LN2_32_LO);
+    let scale = t.map(scale_of);
     // e^r − 1 = r + r²/2 + … + r⁶/720 (the next term < 4e-18 |r|), Estrin.
     let r2 = r * r;
     let r4 = r2 * r2;
-    let p = (r + r2 * (0.5 + r * (1.0 / 6.0)))
-        + r4 * ((1.0 / 24.0 + r * (1.0 / 120.0)) + r2 * (1.0 / 720.0));
-    scale + scale * p
+    let p = (r + r2 * (c(0.5) + r * c(1.0 / 6.0)))
+        + r4 * ((c(1.0 / 24.0) + r * c(1.0 / 120.0)) + r2 * c(1.0 / 720.0));
+    let out = scale + scale * p;
+    let far = !x.abs().le(c(708.0));
+    if far.any() {
+        return T::select(far, x.map(f64::exp), out);
+    }
+    out
 }
 
 #[cfg(test)]

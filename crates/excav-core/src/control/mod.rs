@@ -7,7 +7,7 @@
 
 pub mod adaptive;
 pub mod compliance;
-mod exp;
+pub(crate) mod exp;
 pub mod pd;
 pub mod trajectory;
 

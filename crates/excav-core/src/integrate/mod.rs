@@ -4,7 +4,49 @@
 //! fixed size `N`; the integrator owns its stage buffers so a step allocates
 //! nothing.
 
+use crate::lanes::Real;
 use nalgebra::SVector;
+
+/// dx/dt = f(t, x) per lane, for [`rk4_finish`] (a closure, or a type whose
+/// `#[inline(always)]` method keeps a lane kernel's stages inside the
+/// kernel's instruction set: closures cannot be marked so).
+pub trait Derivative<T, const N: usize> {
+    /// f(t, x).
+    fn at(&mut self, t: T, x: &[T; N]) -> [T; N];
+}
+
+impl<T, const N: usize, F: FnMut(T, &[T; N]) -> [T; N]> Derivative<T, N> for F {
+    #[inline(always)]
+    fn at(&mut self, t: T, x: &[T; N]) -> [T; N] {
+        self(t, x)
+    }
+}
+
+/// One classical RK4 step of dx/dt = f(t, x) of length `h` from (t, `x`),
+/// in place, given the first stage k1 = f(t, x): stages 2–4 by `f`, then
+/// x += (k1 + 2 k2 + 2 k3 + k4) h/6. Per lane: every lane takes the same
+/// arithmetic as the scalar step (t and h may differ between lanes).
+/// Returns (k2, k3, k4).
+#[inline(always)]
+pub fn rk4_finish<T: Real, const N: usize>(
+    f: &mut impl Derivative<T, N>,
+    t: T,
+    h: T,
+    x: &mut [T; N],
+    k1: &[T; N],
+) -> [[T; N]; 3] {
+    let half = T::splat(0.5) * h;
+    let stage =
+        |k: &[T; N], s: T, x: &[T; N]| -> [T; N] { std::array::from_fn(|i| x[i] + k[i] * s) };
+    let k2 = f.at(t + half, &stage(k1, half, x));
+    let k3 = f.at(t + half, &stage(&k2, half, x));
+    let k4 = f.at(t + h, &stage(&k3, h, x));
+    let sixth = h / T::splat(6.0);
+    for i in 0..N {
+        x[i] += (k1[i] + (k2[i] + k3[i]) * T::splat(2.0) + k4[i]) * sixth;
+    }
+    [k2, k3, k4]
+}
 
 /// A first-order ODE system dx/dt = f(t, x) with a state of `N` numbers.
 pub trait OdeSystem<const N: usize> {
@@ -21,14 +63,11 @@ where
     }
 }
 
-/// The classical fourth-order Runge–Kutta method with owned stage buffers.
+/// The classical fourth-order Runge–Kutta method ([`rk4_finish`]) on
+/// nalgebra vectors, keeping the last first stage.
 #[derive(Debug, Clone)]
 pub struct Rk4<const N: usize> {
     k1: SVector<f64, N>,
-    k2: SVector<f64, N>,
-    k3: SVector<f64, N>,
-    k4: SVector<f64, N>,
-    tmp: SVector<f64, N>,
 }
 
 impl<const N: usize> Default for Rk4<N> {
@@ -42,10 +81,6 @@ impl<const N: usize> Rk4<N> {
     pub fn new() -> Self {
         Rk4 {
             k1: SVector::zeros(),
-            k2: SVector::zeros(),
-            k3: SVector::zeros(),
-            k4: SVector::zeros(),
-            tmp: SVector::zeros(),
         }
     }
 
@@ -79,14 +114,15 @@ impl<const N: usize> Rk4<N> {
         h: f64,
         x: &mut SVector<f64, N>,
     ) {
-        let half = 0.5 * h;
-        self.tmp = *x + self.k1 * half;
-        sys.derivative(t + half, &self.tmp, &mut self.k2);
-        self.tmp = *x + self.k2 * half;
-        sys.derivative(t + half, &self.tmp, &mut self.k3);
-        self.tmp = *x + self.k3 * h;
-        sys.derivative(t + h, &self.tmp, &mut self.k4);
-        *x += (self.k1 + (self.k2 + self.k3) * 2.0 + self.k4) * (h / 6.0);
+        let mut f = |t: f64, x: &[f64; N]| {
+            let mut d = SVector::<f64, N>::zeros();
+            sys.derivative(t, &SVector::from(*x), &mut d);
+            d.into()
+        };
+        let mut xa: [f64; N] = (*x).into();
+        let k1: [f64; N] = self.k1.into();
+        rk4_finish(&mut f, t, h, &mut xa, &k1);
+        *x = xa.into();
     }
 
     /// The stage-1 derivative of the last step, f(t, x) at its start.

@@ -38,6 +38,7 @@ pub mod fee;
 pub mod profile;
 
 use crate::error::{Error, Result};
+use crate::lanes::Real;
 pub use fee::{Fee, FeeParams};
 use nalgebra::Vector2;
 pub use profile::{Grid, LocalSoil, ProfileParams, SoilModelKind, Terrain, random_field};
@@ -151,16 +152,105 @@ pub fn ratchet_force(
     vel: &Vector2<f64>,
     env: &Vector2<f64>,
 ) -> Vector2<f64> {
-    let mut f = Vector2::zeros();
+    let v = |x: &Vector2<f64>| [x[0], x[1]];
+    Vector2::from(ratchet(&v(k), &v(b), &v(tip), &v(vel), &v(env)))
+}
+
+/// [`ratchet_force`] per lane, on arrays (x, y).
+#[inline(always)]
+pub fn ratchet<T: Real>(
+    k: &[T; 2],
+    b: &[T; 2],
+    tip: &[T; 2],
+    vel: &[T; 2],
+    env: &[T; 2],
+) -> [T; 2] {
+    let zero = T::splat(0.0);
+    let mut f = [zero; 2];
     for i in 0..2 {
         let fi = b[i] * vel[i] + k[i] * (tip[i] - env[i]); // Eq. 4, B and K terms
         // Passive: zero when F_i has the strict opposite sign of ρ̇_i.
-        f[i] = if fi * vel[i] < 0.0 { 0.0 } else { fi };
+        f[i] = T::select((fi * vel[i]).lt(zero), zero, fi);
     }
-    if vel[0] > 0.0 {
-        f[0] = 0.0; // withdrawal from the cutting face
-    }
+    // Withdrawal from the cutting face.
+    f[0] = T::select(vel[0].gt(zero), zero, f[0]);
     f
+}
+
+/// What the plant reads of a soil inside the RK4 stages, per lane: the
+/// ratcheted B+K force and the carried mass (see [`SoilModel`]).
+pub trait SoilForce<T: Real> {
+    /// The ratcheted B+K force the tip exerts on the soil, N, at tip
+    /// position `tip` (m) and velocity `vel` (m/s). Zero out of soil.
+    fn force(&self, tip: &[T; 2], vel: &[T; 2]) -> [T; 2];
+    /// The carried soil mass per axis, kg; zero out of soil.
+    fn carried_mass(&self) -> [T; 2];
+}
+
+impl<S: SoilModel> SoilForce<f64> for S {
+    #[inline(always)]
+    fn force(&self, tip: &[f64; 2], vel: &[f64; 2]) -> [f64; 2] {
+        self.resist_force(&Vector2::from(*tip), &Vector2::from(*vel))
+            .into()
+    }
+    #[inline(always)]
+    fn carried_mass(&self) -> [f64; 2] {
+        self.added_mass().into()
+    }
+}
+
+/// The homogeneous ratchet soil over a flat ground, per lane: what a batch
+/// of digs holds of [`RatchetSoil`] when it has no layers, rock, random
+/// field, carving or FEE (the same force, by the same [`ratchet`]).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct FlatSoil<T> {
+    /// Effective stiffness K (x, y), N/m.
+    pub k: [T; 2],
+    /// Effective damping B (x, y), N·s/m.
+    pub b: [T; 2],
+    /// Carried mass while in soil (x, y), kg.
+    pub m: [T; 2],
+    /// Spring set point ρ_env, m.
+    pub env: [T; 2],
+    /// Height of the ground, m.
+    pub ground_y: T,
+    /// Lanes whose tip is in soil (the contact mode), as 1.0 (in) or 0.0.
+    pub in_soil: T,
+}
+
+impl<T: Real> SoilForce<T> for FlatSoil<T> {
+    #[inline(always)]
+    fn force(&self, tip: &[T; 2], vel: &[T; 2]) -> [T; 2] {
+        let f = ratchet(&self.k, &self.b, tip, vel, &self.env);
+        let active = self.in_soil.gt(T::splat(0.0)) & tip[1].lt(self.ground_y);
+        let zero = T::splat(0.0);
+        [T::select(active, f[0], zero), T::select(active, f[1], zero)]
+    }
+    #[inline(always)]
+    fn carried_mass(&self) -> [T; 2] {
+        let inside = self.in_soil.gt(T::splat(0.0));
+        let zero = T::splat(0.0);
+        [
+            T::select(inside, self.m[0], zero),
+            T::select(inside, self.m[1], zero),
+        ]
+    }
+}
+
+impl<T: Real> FlatSoil<T> {
+    /// Lane i from the homogeneous soil `f(i)` over a flat ground (see
+    /// [`RatchetSoil::is_flat_homogeneous`]).
+    pub fn from_fn(f: impl Fn(usize) -> RatchetSoil) -> Self {
+        let lane = |g: &dyn Fn(&RatchetSoil) -> f64| T::from_fn(|i| g(&f(i)));
+        FlatSoil {
+            k: [lane(&|s| s.k[0]), lane(&|s| s.k[1])],
+            b: [lane(&|s| s.b[0]), lane(&|s| s.b[1])],
+            m: [lane(&|s| s.m[0]), lane(&|s| s.m[1])],
+            env: [lane(&|s| s.env[0]), lane(&|s| s.env[1])],
+            ground_y: lane(&|s| s.params.ground_y),
+            in_soil: lane(&|s| if s.in_soil { 1.0 } else { 0.0 }),
+        }
+    }
 }
 
 /// A soil model as the plant sees it: a passive resisting force and an added
@@ -321,6 +411,15 @@ impl RatchetSoil {
         };
         s.reset(tip);
         Ok(s)
+    }
+
+    /// Whether it is the homogeneous ratchet soil over a flat ground that
+    /// never carves (what [`FlatSoil`] holds per lane).
+    pub fn is_flat_homogeneous(&self) -> bool {
+        self.homogeneous
+            && self.fee.is_none()
+            && !self.terrain.carves()
+            && self.profile.surface.is_empty()
     }
 
     /// The parameters.
