@@ -12,7 +12,7 @@ mod common;
 
 use common::SplitMix64;
 use excav::arm::{Arm, ArmCoeffs, ArmParams, Trig};
-use excav::lanes::{Isa, LaneKernel, Lanes, Real, dispatch};
+use excav::lanes::{Isa, LaneKernel, Lanes, Mask, Real, dispatch};
 use excav::sim::{HeldTorque, PlantPoint, plant_substep};
 use excav::soil::{FlatSoil, RatchetSoil, SoilParams};
 use nalgebra::Vector2;
@@ -118,7 +118,7 @@ impl LaneKernel for Batch<'_> {
                 let t = Lanes::splat(s as f64 * H);
                 plant_substep(&arm, &soil, &tau, &p, t, Lanes::splat(H), &mut x);
                 for (i, o) in out.iter_mut().enumerate() {
-                    o.extend(fc.map(|v| if ok.0[i] { v.lane(i).to_bits() } else { 0 }));
+                    o.extend(fc.map(|v| if ok.lane(i) { v.lane(i).to_bits() } else { 0 }));
                     o.extend(x.map(|v| v.lane(i).to_bits()));
                 }
             }

@@ -188,9 +188,29 @@ impl Real for f64 {
     }
 }
 
-/// W truth values, one per lane.
+/// W truth values, one per lane, each held as a 64-bit word of all ones
+/// (true) or all zeros (false): the form SIMD comparisons produce and
+/// blends read, so no conversion runs between them.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct LaneMask<const W: usize>(pub [bool; W]);
+pub struct LaneMask<const W: usize>([u64; W]);
+
+/// A truth value as a lane word: all ones or all zeros.
+#[inline(always)]
+const fn word(b: bool) -> u64 {
+    (b as u64).wrapping_neg()
+}
+
+impl<const W: usize> LaneMask<W> {
+    /// The mask of these truth values.
+    pub fn from_bools(b: [bool; W]) -> Self {
+        LaneMask(b.map(word))
+    }
+
+    /// Its truth values.
+    pub fn to_bools(self) -> [bool; W] {
+        self.0.map(|w| w != 0)
+    }
+}
 
 /// W doubles, one per lane (one dig each), stepped together.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -229,19 +249,19 @@ impl<const W: usize> Not for LaneMask<W> {
 impl<const W: usize> Mask for LaneMask<W> {
     #[inline(always)]
     fn splat(b: bool) -> Self {
-        LaneMask([b; W])
+        LaneMask([word(b); W])
     }
     #[inline(always)]
     fn any(self) -> bool {
-        self.0.iter().fold(false, |a, &b| a | b)
+        self.0.iter().fold(0, |a, &b| a | b) != 0
     }
     #[inline(always)]
     fn all(self) -> bool {
-        self.0.iter().fold(true, |a, &b| a & b)
+        self.0.iter().fold(!0, |a, &b| a & b) != 0
     }
     #[inline(always)]
     fn lane(self, i: usize) -> bool {
-        self.0[i]
+        self.0[i] != 0
     }
 }
 
@@ -286,7 +306,7 @@ macro_rules! lanes_cmp {
     ($f:ident, $op:tt) => {
         #[inline(always)]
         fn $f(self, o: Self) -> LaneMask<W> {
-            LaneMask(std::array::from_fn(|i| self.0[i] $op o.0[i]))
+            LaneMask(std::array::from_fn(|i| word(self.0[i] $op o.0[i])))
         }
     };
 }
@@ -316,9 +336,9 @@ impl<const W: usize> Real for Lanes<W> {
     }
     #[inline(always)]
     fn select(m: LaneMask<W>, a: Self, b: Self) -> Self {
-        Lanes(std::array::from_fn(
-            |i| if m.0[i] { a.0[i] } else { b.0[i] },
-        ))
+        Lanes(std::array::from_fn(|i| {
+            f64::from_bits((a.0[i].to_bits() & m.0[i]) | (b.0[i].to_bits() & !m.0[i]))
+        }))
     }
     lanes_cmp!(lt, <);
     lanes_cmp!(le, <=);
@@ -327,7 +347,7 @@ impl<const W: usize> Real for Lanes<W> {
     lanes_cmp!(eq, ==);
     #[inline(always)]
     fn bit(self, k: u32) -> LaneMask<W> {
-        LaneMask(self.0.map(|v| (v.to_bits() >> k) & 1 == 1))
+        LaneMask(self.0.map(|v| ((v.to_bits() >> k) & 1).wrapping_neg()))
     }
     #[inline(always)]
     fn abs(self) -> Self {
@@ -347,7 +367,7 @@ impl<const W: usize> Real for Lanes<W> {
     }
     #[inline(always)]
     fn is_finite(self) -> LaneMask<W> {
-        LaneMask(self.0.map(f64::is_finite))
+        LaneMask(self.0.map(|v| word(v.is_finite())))
     }
 }
 
@@ -501,9 +521,13 @@ mod tests {
                 assert_eq!(a.bit(63).lane(i), x.is_sign_negative());
             }
         }
-        let m = LaneMask([true, false, true, false]);
+        let m = LaneMask::from_bools([true, false, true, false]);
         assert!(m.any() && !m.all() && !(m & !m).any() && (m | !m).all());
-        assert_eq!((m ^ LaneMask::splat(true)).0, [false, true, false, true]);
+        assert_eq!(
+            (m ^ LaneMask::splat(true)).to_bools(),
+            [false, true, false, true]
+        );
+        assert!(!LaneMask::<4>::splat(false).any() && LaneMask::<4>::splat(true).all());
     }
 
     /// A kernel that reports its width and a lane-wise result.

@@ -305,35 +305,20 @@ impl<T: Real> ArmCoeffs<T> {
 /// any atan2, from [`IkSolution::angle_errors`]; the rates from
 /// [`IkSolution::rates`].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct IkSolution {
+pub struct IkSolution<T = f64> {
     /// The wrist point w = tip − l3 (cos φ3, sin φ3), m.
-    wx: f64,
-    wy: f64,
+    wx: T,
+    wy: T,
     /// cos θ2, sin θ2 (its sign the elbow branch's).
-    c2: f64,
-    s2: f64,
+    c2: T,
+    s2: T,
     /// The bucket's absolute angle φ3, rad.
-    phi: f64,
-    l1: f64,
-    l2: f64,
+    phi: T,
+    l1: T,
+    l2: T,
 }
 
 impl IkSolution {
-    /// The wrist point (x, y), m.
-    #[inline]
-    pub fn wrist(&self) -> (f64, f64) {
-        (self.wx, self.wy)
-    }
-
-    /// d² (cos θ1, sin θ1), d = |w|: θ1 is the wrist direction less the
-    /// elbow offset k = (l1 + l2 cos θ2, l2 sin θ2), and |k| = |w|.
-    #[inline(always)]
-    fn d2_cos_sin_th1(&self) -> (f64, f64) {
-        let k1 = self.l1 + self.l2 * self.c2;
-        let k2 = self.l2 * self.s2;
-        (self.wx * k1 + self.wy * k2, self.wy * k1 - self.wx * k2)
-    }
-
     /// The joint angles, rad: θ2 = atan2(sin θ2, cos θ2), θ1 by one atan2 of
     /// the angle difference (the wrist direction less the elbow offset),
     /// θ3 = φ3 − θ1 − θ2.
@@ -345,17 +330,66 @@ impl IkSolution {
         Vector3::new(th1, th2, self.phi - th1 - th2)
     }
 
+    /// The joint-angle errors θ_c − θ from the measured pose `q` (see
+    /// [`IkSolution::angle_errors_lanes`]); `None` where that declines.
+    #[inline(always)]
+    pub fn angle_errors(&self, q: &Vector3<f64>, trig: &Trig) -> Option<Vector3<f64>> {
+        let (e, ok) = self.angle_errors_lanes(&[q[0], q[1], q[2]], trig);
+        ok.then(|| Vector3::from(e))
+    }
+
+    /// Joint rates that move the tip at velocity (vx, vy) m/s with the
+    /// bucket angle held (see [`IkSolution::rates_lanes`]); `None` at the
+    /// stretched or folded elbow.
+    #[inline]
+    pub fn rates(&self, vx: f64, vy: f64) -> Option<Vector3<f64>> {
+        let (r, ok) = self.rates_lanes(vx, vy);
+        ok.then(|| Vector3::from(r))
+    }
+}
+
+impl<T: Real> IkSolution<T> {
+    /// Lane `i` of the solution.
+    #[inline]
+    pub fn lane(&self, i: usize) -> IkSolution {
+        IkSolution {
+            wx: self.wx.lane(i),
+            wy: self.wy.lane(i),
+            c2: self.c2.lane(i),
+            s2: self.s2.lane(i),
+            phi: self.phi.lane(i),
+            l1: self.l1.lane(i),
+            l2: self.l2.lane(i),
+        }
+    }
+
+    /// The wrist point (x, y), m.
+    #[inline(always)]
+    pub fn wrist(&self) -> (T, T) {
+        (self.wx, self.wy)
+    }
+
+    /// d² (cos θ1, sin θ1), d = |w|: θ1 is the wrist direction less the
+    /// elbow offset k = (l1 + l2 cos θ2, l2 sin θ2), and |k| = |w|.
+    #[inline(always)]
+    fn d2_cos_sin_th1(&self) -> (T, T) {
+        let k1 = self.l1 + self.l2 * self.c2;
+        let k2 = self.l2 * self.s2;
+        (self.wx * k1 + self.wy * k2, self.wy * k1 - self.wx * k2)
+    }
+
     /// The joint-angle errors θ_c − θ of this solution from the measured
     /// pose `q`, whose absolute angles φ have sines and cosines `trig`, rad
     /// — what [`IkSolution::angles`] − `q` gives, without atan2: the
     /// absolute-angle differences φ_c,k − φ_k come from the angle-difference
     /// identities, as atan(sin/cos) by fdlibm's kernel ([`sincos::atan_kernel`]).
     ///
-    /// `None` (use `angles() − q`) when an absolute-angle difference exceeds
-    /// atan(7/16) ≈ 23.6°, or when θ_c1 = θ1 + error or θ_c2 would leave
-    /// (−π, π) (there `angles()`, atan2's principal values, lie 2π away).
+    /// The mask is false (use `angles() − q`) in the lanes where an
+    /// absolute-angle difference exceeds atan(7/16) ≈ 23.6°, or where
+    /// θ_c1 = θ1 + error or θ_c2 would leave (−π, π) (there `angles()`,
+    /// atan2's principal values, lie 2π away).
     #[inline(always)]
-    pub fn angle_errors(&self, q: &Vector3<f64>, trig: &Trig) -> Option<Vector3<f64>> {
+    pub fn angle_errors_lanes(&self, q: &[T; 3], trig: &Trig<T>) -> ([T; 3], T::Mask) {
         let (wx, wy, c2, s2, l1, l2) = (self.wx, self.wy, self.c2, self.s2, self.l1, self.l2);
         // The wrist w against each measured link direction u_k = e^{iφ_k}:
         // w e^{−iφ_k} = (w·u_k, u_k × w) =: (b_k, a_k).
@@ -374,42 +408,78 @@ impl IkSolution {
         let (k1, big_k) = (l1 + l2 * c2, l1 * c2 + l2);
         let (m1, n1) = (k1 * b1 + s2 * (l2 * a1), k1 * a1 - s2 * (l2 * b1));
         let (m2, n2) = (big_k * b2 - s2 * (l1 * a2), big_k * a2 + s2 * (l1 * b2));
-        let lim = sincos::ATAN_KERNEL_MAX;
-        if !(n1.abs() <= lim * m1 && n2.abs() <= lim * m2) {
-            return None;
-        }
+        let lim = T::splat(sincos::ATAN_KERNEL_MAX);
+        let near = n1.abs().le(lim * m1) & n2.abs().le(lim * m2);
         let e1 = sincos::atan_kernel(n1 / m1);
         let e2 = sincos::atan_kernel(n2 / m2);
         let e3 = self.phi - (q[0] + q[1] + q[2]);
-        let e = Vector3::new(e1, e2 - e1, e3 - e2);
+        let e = [e1, e2 - e1, e3 - e2];
         // θ_c ≡ θ + e (mod 2π); both in (−π, π) means equal.
-        const PRINCIPAL: f64 = std::f64::consts::PI - 1e-9;
-        if !((q[0] + e[0]).abs() < PRINCIPAL && (q[1] + e[1]).abs() < PRINCIPAL) {
-            return None;
-        }
-        Some(e)
+        let principal = T::splat(std::f64::consts::PI - 1e-9);
+        let inside = (q[0] + e[0]).abs().lt(principal) & (q[1] + e[1]).abs().lt(principal);
+        (e, near & inside)
     }
 
     /// Joint rates that move the tip at velocity (vx, vy) m/s with the bucket
     /// angle held: the wrist moves with the tip, θ̇1,2 = J₂⁻¹ v (the two-link
     /// Jacobian inverted in closed form, det J₂ = l1 l2 sin θ2) and
-    /// θ̇3 = −θ̇1 − θ̇2. `None` at the stretched or folded elbow (sin θ2 = 0).
-    #[inline]
-    pub fn rates(&self, vx: f64, vy: f64) -> Option<Vector3<f64>> {
+    /// θ̇3 = −θ̇1 − θ̇2. The mask is false at the stretched or folded elbow
+    /// (sin θ2 = 0: rates not finite).
+    #[inline(always)]
+    pub fn rates_lanes(&self, vx: T, vy: T) -> ([T; 3], T::Mask) {
         let (wx, wy, l1) = (self.wx, self.wy, self.l1);
         let det = l1 * self.l2 * self.s2;
         let d2 = wx * wx + wy * wy;
         // J₂⁻¹ = [l2 u2ᵀ; −wᵀ]/det with l2 u2 = w − l1 u1 the forearm and
         // u1 = (wk, wxk)/d²: one division for both rows.
         let (wk, wxk) = self.d2_cos_sin_th1();
-        let inv = 1.0 / (d2 * det);
+        let inv = T::splat(1.0) / (d2 * det);
         let wv = wx * vx + wy * vy;
         let w1 = (wv * d2 - l1 * (wk * vx + wxk * vy)) * inv;
         let w2 = -(wv * d2) * inv;
-        if !(inv.is_finite() && w1.is_finite() && w2.is_finite()) {
-            return None;
+        let ok = inv.is_finite() & w1.is_finite() & w2.is_finite();
+        ([w1, w2, -w1 - w2], ok)
+    }
+}
+
+impl<T: Real> ArmCoeffs<T> {
+    /// cos θ2 that puts the wrist at (wx, wy) m (the law of cosines).
+    #[inline(always)]
+    pub fn elbow_cos(&self, wx: T, wy: T) -> T {
+        let [l1, l2, _] = self.l;
+        (wx * wx + wy * wy - l1 * l1 - l2 * l2) * self.inv_2l1l2
+    }
+
+    /// The IK for the wrist point (wx, wy) m with bucket angle `phi` rad on
+    /// the elbow branch of sign `elbow` (−1: up, +1: down): cos θ2 by the
+    /// law of cosines, sin θ2 = elbow·√(1 − cos²θ2). The mask is false in
+    /// the lanes out of reach (|cos θ2| > 1, or NaN).
+    #[inline(always)]
+    pub fn ik_wrist(&self, wx: T, wy: T, phi: T, elbow: T) -> (IkSolution<T>, T::Mask) {
+        let [l1, l2, _] = self.l;
+        let c2 = self.elbow_cos(wx, wy);
+        let reach = c2.abs().le(T::splat(1.0));
+        let s2_mag = (T::splat(1.0) - c2 * c2).max(T::splat(0.0)).sqrt();
+        let sol = IkSolution {
+            wx,
+            wy,
+            c2,
+            s2: elbow * s2_mag,
+            phi,
+            l1,
+            l2,
+        };
+        (sol, reach)
+    }
+}
+
+impl Elbow {
+    /// The sign of sin θ2 on this branch: −1 up, +1 down.
+    pub fn sign(self) -> f64 {
+        match self {
+            Elbow::Up => -1.0,
+            Elbow::Down => 1.0,
         }
-        Some(Vector3::new(w1, w2, -w1 - w2))
     }
 }
 
@@ -620,8 +690,7 @@ impl Arm {
     /// cos θ2 that puts the wrist at (wx, wy) m (the law of cosines).
     #[inline(always)]
     fn elbow_cos(&self, wx: f64, wy: f64) -> f64 {
-        let [l1, l2, _] = self.lengths();
-        (wx * wx + wy * wy - l1 * l1 - l2 * l2) * self.coef.inv_2l1l2
+        self.coef.elbow_cos(wx, wy)
     }
 
     /// [`Arm::ik`] with (sin φ, cos φ) given, returning the solution as
@@ -644,25 +713,8 @@ impl Arm {
     /// l3 (cos φ, sin φ)); `None` when unreachable.
     #[inline(always)]
     pub fn ik_solve_wrist(&self, wx: f64, wy: f64, phi: f64, elbow: Elbow) -> Option<IkSolution> {
-        let [l1, l2, _] = self.lengths();
-        let c2 = self.elbow_cos(wx, wy);
-        if !(c2.abs() <= 1.0) {
-            return None;
-        }
-        let s2_mag = (1.0 - c2 * c2).max(0.0).sqrt();
-        let s2 = match elbow {
-            Elbow::Up => -s2_mag,
-            Elbow::Down => s2_mag,
-        };
-        Some(IkSolution {
-            wx,
-            wy,
-            c2,
-            s2,
-            phi,
-            l1,
-            l2,
-        })
+        let (sol, reach) = self.coef.ik_wrist(wx, wy, phi, elbow.sign());
+        reach.then_some(sol)
     }
 
     /// Evaluates, at (θ, θ̇), the φ-coordinate inertia matrix, velocity and

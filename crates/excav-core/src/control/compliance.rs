@@ -22,6 +22,7 @@
 use super::pd::{Pd, PdParams};
 use super::{ControlInput, ControlOutput, Controller};
 use crate::error::Result;
+use crate::lanes::Real;
 use nalgebra::Vector2;
 
 /// Gains of the nonlinear compliance controller (Table 1, axis order x, y).
@@ -66,9 +67,33 @@ pub fn sech(x: f64) -> f64 {
 /// (2e, 1/(1 + e²)) with e = exp(−|x|), whose product is [`sech`] x: kept
 /// apart so the accommodation can take the division last.
 #[inline(always)]
-fn sech_parts(x: f64) -> (f64, f64) {
+fn sech_parts<T: Real>(x: T) -> (T, T) {
     let e = super::exp::exp(-x.abs());
-    (2.0 * e, 1.0 / (1.0 + e * e))
+    (T::splat(2.0) * e, T::splat(1.0) / (T::splat(1.0) + e * e))
+}
+
+/// One step of the force filter F̂ = F/(τ_f s + 1) held exactly over the
+/// period (decay e^{−dt/τ_f}, rate gain e^{−dt/τ_f}/τ_f), per lane: updates
+/// `fhat` (N) from the force `force` (N) and returns dF̂/dt (N/s), from
+/// F̂_{k−1} (= (F_k − F̂_k)/τ_f).
+#[inline(always)]
+pub fn filter_step<T: Real>(decay: T, rate_gain: T, fhat: &mut [T; 2], force: &[T; 2]) -> [T; 2] {
+    let a = decay;
+    let rate = std::array::from_fn(|i| (force[i] - fhat[i]) * rate_gain);
+    *fhat = std::array::from_fn(|i| fhat[i] * a + force[i] * (T::splat(1.0) - a));
+    rate
+}
+
+/// The accommodation of Eqs. 11 and 13 on one axis, per lane: x_f =
+/// α dF̂/dt + β(F̂) F̂ with β = β0 − β1 sech(β2 F̂), written as
+/// (α dF̂/dt + β0 F̂) − β1 F̂ sech so that the division is the last step
+/// from the force to x_f; returns (x_f m, β m/N).
+#[inline(always)]
+pub fn accommodation<T: Real>(alpha: T, beta0: T, beta1: T, beta2: T, fhat: T, dfhat: T) -> (T, T) {
+    let (two_e, inv) = sech_parts(beta2 * fhat);
+    let beta = beta0 - beta1 * (two_e * inv); // Eq. 13
+    let xf = (alpha * dfhat + beta0 * fhat) - (beta1 * fhat * two_e) * inv; // Eq. 11
+    (xf, beta)
 }
 
 /// The first-order force filter F̂ = F/(τ_f s + 1) on both axes, discretised
@@ -98,10 +123,10 @@ impl ForceFilter {
     /// the dependency on F̂_k).
     #[inline]
     pub fn update(&mut self, force: &Vector2<f64>) -> (Vector2<f64>, Vector2<f64>) {
-        let a = self.decay;
-        let rate = (force - self.fhat) * self.rate_gain;
-        self.fhat = self.fhat * a + force * (1.0 - a);
-        (self.fhat, rate)
+        let mut fhat: [f64; 2] = self.fhat.into();
+        let rate = filter_step(self.decay, self.rate_gain, &mut fhat, &(*force).into());
+        self.fhat = fhat.into();
+        (self.fhat, rate.into())
     }
 
     /// Back to F̂ = 0.
@@ -151,13 +176,14 @@ impl Compliance {
         let mut xf = Vector2::zeros();
         let mut beta = Vector2::zeros();
         for i in 0..2 {
-            let f = fhat[i];
-            beta[i] = self.beta(i, f); // Eq. 13
-            // Eq. 11 with Eq. 13 expanded: x_f = α dF̂/dt + β0 F̂ − β1 F̂ sech,
-            // so that the division is the last step from the force to x_f.
-            let (two_e, inv) = sech_parts(self.beta2[i] * f);
-            xf[i] =
-                (self.alpha[i] * dfhat[i] + self.beta0[i] * f) - (self.beta1[i] * f * two_e) * inv;
+            (xf[i], beta[i]) = accommodation(
+                self.alpha[i],
+                self.beta0[i],
+                self.beta1[i],
+                self.beta2[i],
+                fhat[i],
+                dfhat[i],
+            );
         }
         (xf, fhat, beta)
     }

@@ -1,9 +1,51 @@
 //! Joint-space PD position control (Eq. 8), gravity compensation optional.
 
 use super::{ControlInput, ControlOutput, Controller};
+use crate::arm::Trig;
 use crate::arm::{Arm, IkSolution};
 use crate::error::{Error, Result};
+use crate::lanes::{Mask, Real};
 use nalgebra::{Vector2, Vector3};
+
+/// τ = K_d(θ̇_c − θ̇) + K_p e (Eq. 8) for the angle error e = θ_c − θ, per
+/// lane, N·m.
+#[inline(always)]
+pub fn pd_torque<T: Real>(
+    kp: &[T; 3],
+    kd: &[T; 3],
+    e: &[T; 3],
+    qd_cmd: &[T; 3],
+    qd: &[T; 3],
+) -> [T; 3] {
+    std::array::from_fn(|k| kd[k] * (qd_cmd[k] - qd[k]) + kp[k] * e[k]) // Eq. 8
+}
+
+/// The command θ_c of the IK solution `sol` and its error θ_c − θ from the
+/// measured pose `q` (absolute angles' trig `trig`), per lane: by
+/// [`IkSolution::angle_errors_lanes`] (no atan2), θ_c = θ + error; in the
+/// lanes where that declines (far from the command, or near the branch
+/// cut), θ_c = [`IkSolution::angles`] of the lane.
+#[inline(always)]
+pub fn command_errors<T: Real>(
+    sol: &IkSolution<T>,
+    q: &[T; 3],
+    trig: &Trig<T>,
+) -> ([T; 3], [T; 3]) {
+    let (mut e, ok) = sol.angle_errors_lanes(q, trig);
+    let mut q_cmd: [T; 3] = std::array::from_fn(|k| q[k] + e[k]);
+    if !ok.all() {
+        for i in 0..T::WIDTH {
+            if !ok.lane(i) {
+                let a = sol.lane(i).angles();
+                for k in 0..3 {
+                    q_cmd[k].set_lane(i, a[k]);
+                    e[k].set_lane(i, a[k] - q[k].lane(i));
+                }
+            }
+        }
+    }
+    (q_cmd, e)
+}
 
 /// PD gains (defaults: SPEC.md "Numerics").
 ///
@@ -73,7 +115,9 @@ impl Pd {
         q: &Vector3<f64>,
         qd: &Vector3<f64>,
     ) -> Vector3<f64> {
-        let tau = self.kd.component_mul(&(qd_cmd - qd)) + self.kp.component_mul(e); // Eq. 8
+        let v = |x: &Vector3<f64>| [x[0], x[1], x[2]];
+        let tau = pd_torque(&v(&self.kp), &v(&self.kd), &v(e), &v(qd_cmd), &v(qd));
+        let tau = Vector3::from(tau);
         if self.gravity_comp {
             tau + arm.gravity(q)
         } else {
@@ -93,13 +137,8 @@ impl Pd {
         qd_cmd: &Vector3<f64>,
         out: &mut ControlOutput,
     ) {
-        let (q_cmd, e) = match sol.angle_errors(&inp.q, inp.trig) {
-            Some(e) => (inp.q + e, e),
-            None => {
-                let q_cmd = sol.angles();
-                (q_cmd, q_cmd - inp.q)
-            }
-        };
+        let (q_cmd, e) = command_errors(sol, &inp.q.into(), inp.trig);
+        let (q_cmd, e) = (Vector3::from(q_cmd), Vector3::from(e));
         out.tau = self.torque_from_errors(inp.arm, &e, qd_cmd, &inp.q, &inp.qd);
         out.q_cmd = q_cmd;
     }

@@ -5,7 +5,35 @@
 //! depth, with the minimum-jerk law s(τ) = 10τ³ − 15τ⁴ + 6τ⁵ (τ = t/T) over
 //! T = 60 s, then a hold; the bucket's absolute angle is held at −90°.
 
+use crate::lanes::Real;
 use nalgebra::Vector2;
+
+/// The minimum-jerk progress s(τ) = 10τ³ − 15τ⁴ + 6τ⁵ (τ = t/T) ∈ [0, 1] and
+/// its time derivative ds/dt (1/s) at time `t` s of a move of `duration` T s,
+/// per lane: (0, 0) before it starts, (1, 0) once it is over.
+#[inline(always)]
+pub fn min_jerk<T: Real>(t: T, duration: T) -> (T, T) {
+    let c = T::splat;
+    let tau = t / duration;
+    let t2 = tau * tau;
+    let s = t2 * tau * (c(10.0) + tau * (c(-15.0) + c(6.0) * tau));
+    let ds = t2 * (c(30.0) + tau * (c(-60.0) + c(30.0) * tau)) / duration;
+    let (before, after) = (t.le(c(0.0)), t.ge(duration));
+    (
+        T::select(before, c(0.0), T::select(after, c(1.0), s)),
+        T::select(before | after, c(0.0), ds),
+    )
+}
+
+/// The desired tip (m) and its velocity (m/s) at time `t` s on the
+/// one-pass level trench from `start` to x = `end_x` m over `duration` s
+/// (minimum jerk, then the hold), per lane.
+#[inline(always)]
+pub fn trench_point<T: Real>(start: &[T; 2], end_x: T, duration: T, t: T) -> ([T; 2], [T; 2]) {
+    let (s, ds) = min_jerk(t, duration);
+    let dx = end_x - start[0];
+    ([start[0] + dx * s, start[1]], [dx * ds, T::splat(0.0)])
+}
 
 /// A level trench: straight line at constant height from `start` to `end_x`;
 /// optionally several passes at increasing depth, with transfers between
@@ -44,17 +72,7 @@ impl LevelTrench {
     /// Minimum-jerk progress s(τ) ∈ [0, 1] and its time derivative ds/dt (1/s) at `t` s.
     #[inline]
     pub fn progress(&self, t: f64) -> (f64, f64) {
-        if t <= 0.0 {
-            return (0.0, 0.0);
-        }
-        if t >= self.duration {
-            return (1.0, 0.0);
-        }
-        let tau = t / self.duration;
-        let t2 = tau * tau;
-        let s = t2 * tau * (10.0 + tau * (-15.0 + 6.0 * tau));
-        let ds = t2 * (30.0 + tau * (-60.0 + 30.0 * tau)) / self.duration;
-        (s, ds)
+        min_jerk(t, self.duration)
     }
 
     /// The time the path moves (all passes and transfers), s.
@@ -85,11 +103,15 @@ impl LevelTrench {
         if self.passes > 1 {
             return self.eval_passes(t);
         }
-        let (s, ds) = self.progress(t);
-        let dx = self.end_x - self.start[0];
+        let (pos, vel) = trench_point(
+            &[self.start[0], self.start[1]],
+            self.end_x,
+            self.duration,
+            t,
+        );
         PathPoint {
-            pos: Vector2::new(self.start[0] + dx * s, self.start[1]),
-            vel: Vector2::new(dx * ds, 0.0),
+            pos: Vector2::from(pos),
+            vel: Vector2::from(vel),
         }
     }
 }
