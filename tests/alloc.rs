@@ -124,3 +124,33 @@ fn stepping_allocates_nothing() {
         assert!(sim.record().force.norm() > 0.0);
     }
 }
+
+#[test]
+fn a_batch_step_allocates_nothing() {
+    use excav::batch::Batch;
+    for controller in [ControllerKind::Pd, ControllerKind::Compliance] {
+        let mut sc = Scenario::paper_moving();
+        sc.controller = controller;
+        let mut b = Batch::<4>::new(controller, 1);
+        for i in 0..4 {
+            sc.soil.k[0] = 1000.0 + 100.0 * i as f64;
+            b.load(i, i, &sc.build().expect("the scenario builds"));
+        }
+        for _ in 0..1000 {
+            b.step();
+        }
+        let steps = 20_000;
+        let n = count_allocations(|| {
+            for _ in 0..steps {
+                b.step();
+            }
+        });
+        assert_eq!(
+            n, 0,
+            "{controller:?}: {n} allocations over {steps} batch steps"
+        );
+        for i in 0..4 {
+            assert!(b.record(i).in_soil && b.record(i).force.norm() > 0.0);
+        }
+    }
+}

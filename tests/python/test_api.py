@@ -11,6 +11,7 @@ skipped without one; numpy, matplotlib, mcap and mypy are optional (skips).
 
 from __future__ import annotations
 
+import concurrent.futures as cf
 import gc
 import math
 import os
@@ -564,6 +565,18 @@ def test_sweep_columns_and_summary(short):
     one = excav.sweep(short, vary=res.vary, samples=6, seed=4, threads=1)
     assert one == res
     assert excav.sweep(short, vary=res.vary, samples=6, seed=5) != res
+
+
+def test_sweep_lanes_give_the_same_result_and_reject_bad_widths(short):
+    kw = dict(samples=9, seed=6, controllers=("pd", "compliance", "adaptive"))
+    scalar = excav.sweep(short, lanes=1, **kw)
+    for lanes in (2, 4, 8, 16, "auto"):
+        assert excav.sweep(short, lanes=lanes, **kw) == scalar, lanes
+    with cf.ThreadPoolExecutor(2) as ex:
+        assert excav.sweep(short, lanes=4, executor=ex, shards=3, **kw) == scalar
+    for bad in (3, 0, "wide", True, 2.0):
+        with pytest.raises(excav.ParameterError, match="lanes"):
+            excav.sweep(short, lanes=bad, **kw)
 
 
 def test_sweep_vary_forms_agree(short):

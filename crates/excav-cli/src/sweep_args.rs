@@ -21,6 +21,12 @@ Options:
   --samples N            sweep size  [default: 200]
   --seed S               seed of the counter-based generator (Philox4x32-10)  [default: 1]
   --threads T            worker threads  [default: the available cores]
+  --lanes N|auto         digs stepped in lockstep on each thread, one per SIMD lane:
+                         1 (the scalar loop), 2, 4, 8 or 16, compiled for the widest
+                         instruction set the CPU has (SSE2, AVX2, AVX-512); auto picks
+                         one register's worth (2, 4 or 8). Digs the lane kernel does not cover run
+                         one at a time. The output is the same bytes for any value
+                         [default: auto]
   --vary KEY=DIST        a varied parameter (repeatable; replaces the default set)
                          DIST: NUMBER | uniform(a,b) | normal(mu,sigma) | lognormal(mu,sigma)
                                | choice(v1,v2,...), or *DIST to multiply the scenario's value
@@ -52,6 +58,8 @@ pub struct SweepArgs {
     pub seed: u64,
     /// Threads (None: available cores).
     pub threads: Option<usize>,
+    /// `--lanes`: digs in lockstep per thread, and the instruction set.
+    pub lanes: excav_core::sweep::Lanes,
     /// `--vary` specs (empty: the default soil uncertainty).
     pub vary: Vec<String>,
     /// `--range` (None: everything).
@@ -94,6 +102,7 @@ pub fn parse(rest: Vec<String>) -> Result<Command, Usage> {
         samples: 200,
         seed: 1,
         threads: None,
+        lanes: excav_core::sweep::Lanes::auto(),
         vary: vec![],
         range: None,
         csv: None,
@@ -126,6 +135,11 @@ pub fn parse(rest: Vec<String>) -> Result<Command, Usage> {
             "--threads" => {
                 let n = parse_u64_min1(&flag, &t.value(&flag, inline)?, help)?;
                 a.threads = Some(n.min(1024) as usize);
+            }
+            "--lanes" => {
+                let v = t.value(&flag, inline)?;
+                a.lanes = excav_core::sweep::Lanes::parse("--lanes", &v)
+                    .map_err(|e| usage(e.to_string(), help))?;
             }
             "--vary" => a.vary.push(t.value(&flag, inline)?),
             "--range" => a.range = Some(parse_range(&t.value(&flag, inline)?, help)?),

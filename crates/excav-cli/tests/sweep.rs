@@ -176,6 +176,8 @@ fn bad_input_is_refused_with_a_clear_message() {
         (vec!["--controllers", "pd,magic"], "magic"),
         (vec!["--threads", "0"], "--threads"),
         (vec!["--seed", "-1"], "--seed"),
+        (vec!["--lanes", "3"], "auto, 1, 2, 4, 8 or 16"),
+        (vec!["--lanes", "wide"], "--lanes"),
     ] {
         let mut a = vec!["sweep", "--csv", &csv];
         a.extend(args.iter());
@@ -195,7 +197,8 @@ fn bad_input_is_refused_with_a_clear_message() {
 /// default-vary sweep (all three controllers) and of a sweep varying the arm,
 /// the gains, the sensor and the path per sample, as this build wrote them
 /// before the batch engine existed. Any later engine (lanes, threads, ranges)
-/// must reproduce them byte for byte.
+/// must reproduce them byte for byte (the lockstep lanes at every width,
+/// threads, ranges).
 const GOLDEN_SWEEPS: [(&str, &[&str]); 2] = [
     (
         "golden_sweep_default.csv",
@@ -246,6 +249,11 @@ fn golden_sweeps_are_reproduced_byte_for_byte() {
             got == want,
             "{name}: the sweep CSV differs from the golden file (EXCAV_BLESS=1 rewrites it)"
         );
+        for lanes in ["1", "2", "4", "8", "16", "auto"] {
+            let extra = [args, &["--lanes", lanes][..]].concat();
+            let got = sweep_csv(&d, &format!("l{lanes}-{name}"), &extra);
+            assert!(got == want, "{name}: --lanes {lanes}");
+        }
         for threads in ["1", "2"] {
             let extra = [args, &["--threads", threads, "--range", "0..5"][..]].concat();
             let a = sweep_csv(&d, &format!("a{threads}-{name}"), &extra);

@@ -29,6 +29,7 @@
 
 pub mod actuator;
 pub mod arm;
+pub mod batch;
 pub mod control;
 pub mod error;
 pub mod integrate;

@@ -203,20 +203,49 @@ impl Metrics {
 }
 
 #[derive(Debug, Clone, Copy, Default)]
-struct MetricsAcc {
-    max_e: f64,
-    sum_e2: f64,
-    n_e: u64,
-    final_x: f64,
-    peak: Vector2<f64>,
-    max_xf: Vector2<f64>,
-    work: f64,
-    t: f64,
+pub(crate) struct MetricsAcc {
+    pub(crate) max_e: f64,
+    pub(crate) sum_e2: f64,
+    pub(crate) n_e: u64,
+    pub(crate) final_x: f64,
+    pub(crate) peak: Vector2<f64>,
+    pub(crate) max_xf: Vector2<f64>,
+    pub(crate) work: f64,
+    pub(crate) t: f64,
     /// Σ Δ·F̂ and Σ F̂² per axis over the path phase.
-    sum_df: Vector2<f64>,
-    sum_ff: Vector2<f64>,
-    sat: f64,
-    blocked: f64,
+    pub(crate) sum_df: Vector2<f64>,
+    pub(crate) sum_ff: Vector2<f64>,
+    pub(crate) sat: f64,
+    pub(crate) blocked: f64,
+}
+
+impl MetricsAcc {
+    /// The metrics of a run with these sums and `failures` soil failures,
+    /// `rock_breakouts` rocks broken out.
+    pub(crate) fn metrics(&self, failures: u32, rock_breakouts: u32) -> Metrics {
+        let a = self;
+        Metrics {
+            max_depth_err: a.max_e,
+            rms_depth_err: if a.n_e > 0 {
+                (a.sum_e2 / a.n_e as f64).sqrt()
+            } else {
+                0.0
+            },
+            final_x_err: a.final_x,
+            peak_force_x: a.peak[0],
+            peak_force_y: a.peak[1],
+            failures,
+            max_accommodation_x: a.max_xf[0],
+            max_accommodation_y: a.max_xf[1],
+            joint_work: a.work,
+            compliance_x: ratio(a.sum_df[0], a.sum_ff[0]),
+            compliance_y: ratio(a.sum_df[1], a.sum_ff[1]),
+            time_saturated: a.sat,
+            rock_breakouts,
+            blocked_time: a.blocked,
+            t_end: a.t,
+        }
+    }
 }
 
 /// num/den, or 0 when den is 0 (no force at all: no compliance to speak of).
@@ -569,35 +598,35 @@ pub fn check_plant_step(
 /// The closed-loop simulator.
 #[derive(Debug, Clone)]
 pub struct Simulator {
-    arm: Arm,
-    soil: RatchetSoil,
-    ctrl: AnyController,
-    path: LevelTrench,
-    cfg: SimConfig,
-    x: State,
-    x0: State,
-    tau_prev: Vector3<f64>,
-    k: u64,
-    desired: Desired,
+    pub(crate) arm: Arm,
+    pub(crate) soil: RatchetSoil,
+    pub(crate) ctrl: AnyController,
+    pub(crate) path: LevelTrench,
+    pub(crate) cfg: SimConfig,
+    pub(crate) x: State,
+    pub(crate) x0: State,
+    pub(crate) tau_prev: Vector3<f64>,
+    pub(crate) k: u64,
+    pub(crate) desired: Desired,
     /// The record of the current step; its `ctrl` is the controller's output.
-    rec: StepRecord,
-    acc: MetricsAcc,
-    metric_filter: ForceFilter,
-    sensor: Sensor,
+    pub(crate) rec: StepRecord,
+    pub(crate) acc: MetricsAcc,
+    pub(crate) metric_filter: ForceFilter,
+    pub(crate) sensor: Sensor,
     /// Applied motor torque now (the end of the last period), N·m.
-    tau_applied: Vector3<f64>,
+    pub(crate) tau_applied: Vector3<f64>,
     /// Whether this step's command was saturated.
-    saturated: bool,
+    pub(crate) saturated: bool,
     /// The plant at the current state (shared by the measured force and the
     /// first RK4 stage of the next period).
-    point: PlantPoint,
+    pub(crate) point: PlantPoint,
     /// Substeps since the state's trig was last evaluated directly (the
     /// others shift it by angle sums, see [`TRIG_REFRESH`]).
-    trig_shifts: u32,
+    pub(crate) trig_shifts: u32,
     /// Whether the actuators are ideal.
-    ideal_actuator: bool,
+    pub(crate) ideal_actuator: bool,
     /// (sin, cos) of the path's bucket angle.
-    phi_sc: (f64, f64),
+    pub(crate) phi_sc: (f64, f64),
 }
 
 impl Simulator {
@@ -745,28 +774,8 @@ impl Simulator {
 
     /// Metrics of the run so far.
     pub fn metrics(&self) -> Metrics {
-        let a = &self.acc;
-        Metrics {
-            max_depth_err: a.max_e,
-            rms_depth_err: if a.n_e > 0 {
-                (a.sum_e2 / a.n_e as f64).sqrt()
-            } else {
-                0.0
-            },
-            final_x_err: a.final_x,
-            peak_force_x: a.peak[0],
-            peak_force_y: a.peak[1],
-            failures: self.soil.failures(),
-            max_accommodation_x: a.max_xf[0],
-            max_accommodation_y: a.max_xf[1],
-            joint_work: a.work,
-            compliance_x: ratio(a.sum_df[0], a.sum_ff[0]),
-            compliance_y: ratio(a.sum_df[1], a.sum_ff[1]),
-            time_saturated: a.sat,
-            rock_breakouts: self.soil.rock_breakouts(),
-            blocked_time: a.blocked,
-            t_end: a.t,
-        }
+        self.acc
+            .metrics(self.soil.failures(), self.soil.rock_breakouts())
     }
 
     /// Computes the desired motion, measured force and command at the current

@@ -7,10 +7,12 @@
 //! a sweep's output is the same for any thread count, and `range` computes
 //! just some indices, whose outputs concatenate to the whole sweep.
 
+use crate::batch;
 use crate::control::ControllerKind;
 use crate::error::{Error, Result};
+use crate::lanes::Isa;
 use crate::scenario::{Scenario, lookup};
-use crate::sim::Metrics;
+use crate::sim::{Metrics, Simulator};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc;
 
@@ -354,16 +356,37 @@ impl SweepSpec {
 
     /// Runs the range on `threads` threads (scoped, an atomic work counter),
     /// handing results to `sink` in index order as they complete. Stops early
-    /// (returning `false`) if `cancel` becomes true.
+    /// (returning `false`) if `cancel` becomes true. One dig at a time per
+    /// thread: [`SweepSpec::run_lanes`] with [`Lanes::SCALAR`].
     pub fn run<F: FnMut(SampleResult)>(
         &self,
         threads: usize,
+        cancel: &AtomicBool,
+        sink: F,
+    ) -> bool {
+        self.run_lanes(threads, Lanes::SCALAR, cancel, sink)
+    }
+
+    /// [`SweepSpec::run`] with each thread stepping `lanes` digs in
+    /// lockstep (the batch engine, [`crate::batch`]) wherever the lane
+    /// kernel covers them, the others one at a time. The results are the
+    /// same bits whatever `threads` and `lanes`.
+    pub fn run_lanes<F: FnMut(SampleResult)>(
+        &self,
+        threads: usize,
+        lanes: Lanes,
         cancel: &AtomicBool,
         mut sink: F,
     ) -> bool {
         let (start, end) = self.range;
         let next = AtomicU64::new(start);
         let threads = threads.max(1).min((end - start) as usize);
+        // Samples a thread claims at once: enough to fill its batches twice.
+        let chunk = if lanes.width > 1 {
+            2 * lanes.width as u64
+        } else {
+            1
+        };
         let (tx, rx) = mpsc::channel::<SampleResult>();
         std::thread::scope(|s| {
             for _ in 0..threads {
@@ -374,12 +397,19 @@ impl SweepSpec {
                         if cancel.load(Ordering::Relaxed) {
                             break;
                         }
-                        let i = next.fetch_add(1, Ordering::Relaxed);
+                        let i = next.fetch_add(chunk, Ordering::Relaxed);
                         if i >= end {
                             break;
                         }
-                        if tx.send(self.run_sample(i)).is_err() {
-                            break;
+                        let results = if lanes.width > 1 {
+                            self.run_chunk(i..(i + chunk).min(end), lanes, cancel)
+                        } else {
+                            vec![self.run_sample(i)]
+                        };
+                        for r in results {
+                            if tx.send(r).is_err() {
+                                return;
+                            }
                         }
                     }
                 });
@@ -396,6 +426,161 @@ impl SweepSpec {
             }
             want == end
         })
+    }
+
+    /// Every controller on the samples `range`: the digs the lane kernel
+    /// covers in batches of `lanes` (one batch run per controller and
+    /// substep count), the rest one at a time. Samples left incomplete by a
+    /// cancellation are not returned.
+    fn run_chunk(
+        &self,
+        range: std::ops::Range<u64>,
+        lanes: Lanes,
+        cancel: &AtomicBool,
+    ) -> Vec<SampleResult> {
+        let nc = self.controllers.len();
+        let mut results: Vec<SampleResult> = Vec::with_capacity(range.clone().count());
+        let mut slots: Vec<Option<std::result::Result<Metrics, Error>>> = Vec::new();
+        // Batchable digs per (controller, substeps): (slot, simulator).
+        let mut queues: Vec<BatchQueue> = Vec::new();
+        for i in range {
+            let (drawn, sc) = self.sample(i);
+            for &c in &self.controllers {
+                let slot = slots.len();
+                let built = sc.clone().and_then(|mut s| {
+                    s.controller = c;
+                    s.build()
+                });
+                let outcome = match built {
+                    Err(e) => Some(Err(e)),
+                    Ok(sim) if batch::lane_kernel_covers(&sim) => {
+                        let n = sim.config().substeps;
+                        match queues.iter_mut().find(|q| q.0 == c && q.1 == n) {
+                            Some(q) => q.2.push((slot, sim)),
+                            None => queues.push((c, n, vec![(slot, sim)])),
+                        }
+                        None
+                    }
+                    Ok(mut sim) => Some(sim.run(u64::MAX, &mut ())),
+                };
+                slots.push(outcome);
+            }
+            results.push(SampleResult {
+                index: i,
+                drawn,
+                runs: Vec::with_capacity(nc),
+            });
+        }
+        struct Queue<'a> {
+            jobs: std::vec::IntoIter<(usize, Simulator)>,
+            slots: &'a mut [Option<std::result::Result<Metrics, Error>>],
+            cancel: &'a AtomicBool,
+        }
+        impl batch::Jobs for Queue<'_> {
+            fn next(&mut self) -> Option<(usize, Simulator)> {
+                if self.cancel.load(Ordering::Relaxed) {
+                    return None;
+                }
+                self.jobs.next()
+            }
+            fn done(&mut self, id: usize, result: Result<Metrics>) {
+                self.slots[id] = Some(result);
+            }
+        }
+        for (kind, substeps, jobs) in queues {
+            let mut q = Queue {
+                jobs: jobs.into_iter(),
+                slots: &mut slots,
+                cancel,
+            };
+            batch::run_batch(lanes.isa, lanes.width, kind, substeps, &mut q);
+        }
+        let mut slots = slots.into_iter();
+        results.retain_mut(|r| {
+            for &c in &self.controllers {
+                match slots.next().flatten() {
+                    Some(result) => r.runs.push(RunOutcome {
+                        controller: c,
+                        result,
+                    }),
+                    None => return false,
+                }
+            }
+            true
+        });
+        results
+    }
+}
+
+/// Digs waiting for a batch: their controller, plant substeps, and (result
+/// slot, simulator at step 0).
+type BatchQueue = (ControllerKind, u32, Vec<(usize, Simulator)>);
+
+/// How a sweep steps its digs: how many in lockstep on a thread, compiled
+/// for which instruction set.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Lanes {
+    /// Digs stepped in lockstep (1: the scalar loop; else 2, 4, 8 or 16).
+    pub width: usize,
+    /// The instruction set of the lane kernel.
+    pub isa: Isa,
+}
+
+impl Lanes {
+    /// One dig at a time: the scalar loop.
+    pub const SCALAR: Lanes = Lanes {
+        width: 1,
+        isa: Isa::Baseline,
+    };
+
+    /// The widths `--lanes` accepts besides `auto`.
+    pub const WIDTHS: [usize; 5] = [1, 2, 4, 8, 16];
+
+    /// The widest instruction set this CPU runs, with one register of digs
+    /// (2 on the SSE2 baseline, 4 with AVX2, 8 with AVX-512): wider batches
+    /// run out of registers (docs/performance.md, "Lockstep lanes").
+    pub fn auto() -> Lanes {
+        let isa = Isa::detect();
+        Lanes {
+            width: isa.register_lanes().clamp(2, 16),
+            isa,
+        }
+    }
+
+    /// `width` digs compiled for the widest instruction set this CPU runs;
+    /// an error naming `key` for a width not in [`Lanes::WIDTHS`].
+    pub fn with_width(key: &str, width: usize) -> Result<Lanes> {
+        if !Self::WIDTHS.contains(&width) {
+            return Err(Error::invalid(key, width, "auto, 1, 2, 4, 8 or 16"));
+        }
+        Ok(if width == 1 {
+            Lanes::SCALAR
+        } else {
+            Lanes {
+                width,
+                isa: Isa::detect(),
+            }
+        })
+    }
+
+    /// "auto" or a width, as `--lanes` takes it; the error names `key`.
+    pub fn parse(key: &str, text: &str) -> Result<Lanes> {
+        if text == "auto" {
+            return Ok(Lanes::auto());
+        }
+        match text.parse::<usize>() {
+            Ok(w) => Self::with_width(key, w),
+            Err(_) => Err(Error::invalid(key, text, "auto, 1, 2, 4, 8 or 16")),
+        }
+    }
+
+    /// How a report prints it: "8 lanes, avx2" or "1 lane (scalar)".
+    pub fn describe(&self) -> String {
+        if self.width == 1 {
+            "1 lane (scalar)".into()
+        } else {
+            format!("{} lanes, {}", self.width, self.isa.name())
+        }
     }
 }
 

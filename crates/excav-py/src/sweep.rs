@@ -12,7 +12,9 @@ use crate::scenario::{PyScenario, scenario_arg};
 use crate::sim::nearest;
 use excav_core::record::{AtomicFile, meta_path, meta_text};
 use excav_core::scenario::KEYS;
-use excav_core::sweep::{Dist, DrawnValue, SampleResult, Stats, SweepSpec, Vary, default_vary};
+use excav_core::sweep::{
+    Dist, DrawnValue, Lanes, SampleResult, Stats, SweepSpec, Vary, default_vary,
+};
 use excav_core::{ControllerKind, Error, Metrics, Scenario};
 use pyo3::IntoPyObjectExt;
 use pyo3::exceptions::{PyKeyError, PyTypeError};
@@ -133,7 +135,8 @@ fn spec_of(
 /// Runs `spec` (its range) on `threads` threads with the GIL released; this
 /// thread looks for Ctrl-C every 50 ms and, on one, cancels the workers
 /// (each finishes its current sample) and raises KeyboardInterrupt.
-fn run_spec(py: Python<'_>, spec: &SweepSpec, threads: usize) -> PyResult<Vec<Row>> {
+fn run_spec(py: Python<'_>, spec: &SweepSpec, threads: usize, lanes: &str) -> PyResult<Vec<Row>> {
+    let lanes = Lanes::parse("lanes", lanes).map_err(|e| to_py(py, e))?;
     let cancel = AtomicBool::new(false);
     let (interrupt, joined) = py.detach(|| {
         std::thread::scope(|s| {
@@ -142,7 +145,7 @@ fn run_spec(py: Python<'_>, spec: &SweepSpec, threads: usize) -> PyResult<Vec<Ro
             let worker = s.spawn(move || {
                 let mut rows =
                     Vec::with_capacity((spec.range.1 - spec.range.0).min(1 << 16) as usize);
-                let complete = spec.run(threads, cancel, |r| rows.push(row_of(r)));
+                let complete = spec.run_lanes(threads, lanes, cancel, |r| rows.push(row_of(r)));
                 drop(tx);
                 (complete, rows)
             });
@@ -176,7 +179,8 @@ fn default_threads() -> usize {
 
 /// Runs a whole sweep here (threads; Ctrl-C between samples).
 #[pyfunction]
-#[pyo3(signature = (scenario, vary, controllers, samples, seed, threads = None))]
+#[pyo3(signature = (scenario, vary, controllers, samples, seed, threads = None, lanes = "auto"))]
+#[allow(clippy::too_many_arguments)]
 pub fn _sweep_local(
     py: Python<'_>,
     scenario: &Bound<'_, PyAny>,
@@ -185,10 +189,16 @@ pub fn _sweep_local(
     samples: u64,
     seed: u64,
     threads: Option<usize>,
+    lanes: &str,
 ) -> PyResult<SweepResult> {
     let base = scenario_arg(scenario)?;
     let spec = spec_of(py, base, vary, &controllers, samples, seed)?;
-    let rows = run_spec(py, &spec, threads.unwrap_or_else(default_threads).max(1))?;
+    let rows = run_spec(
+        py,
+        &spec,
+        threads.unwrap_or_else(default_threads).max(1),
+        lanes,
+    )?;
     SweepResult::new(py, spec, rows)
 }
 
@@ -214,7 +224,7 @@ pub fn _sweep_plan(
 /// Runs samples start..end of a sweep and returns them as plain data: a list
 /// of (index, drawn values, [(metrics or None, status, message) per controller]).
 #[pyfunction]
-#[pyo3(signature = (scenario_text, vary, controllers, samples, seed, start, end, threads = 1))]
+#[pyo3(signature = (scenario_text, vary, controllers, samples, seed, start, end, threads = 1, lanes = "auto"))]
 #[allow(clippy::too_many_arguments)]
 pub fn _sweep_shard<'py>(
     py: Python<'py>,
@@ -226,13 +236,14 @@ pub fn _sweep_shard<'py>(
     start: u64,
     end: u64,
     threads: usize,
+    lanes: &str,
 ) -> PyResult<Bound<'py, PyList>> {
     let text = scenario_text.to_owned();
     let base = detached(py, move || Scenario::from_text(&text, "<shard>"))?;
     let mut spec = spec_of(py, base, Some(vary), &controllers, samples, seed)?;
     spec.range = (start, end);
     detached(py, || spec.validate())?;
-    let rows = run_spec(py, &spec, threads.max(1))?;
+    let rows = run_spec(py, &spec, threads.max(1), lanes)?;
     let out = PyList::empty(py);
     for (i, row) in (start..end).zip(&rows) {
         let drawn = PyList::empty(py);

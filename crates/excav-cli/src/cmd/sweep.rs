@@ -129,7 +129,7 @@ pub fn run(a: &SweepArgs) -> Result<(), Failure> {
     let mut done = 0u64;
     let mut buf = String::new();
     let t0 = Instant::now();
-    s.run(threads, &cancel, |r| {
+    s.run_lanes(threads, a.lanes, &cancel, |r| {
         summary.add(&r);
         if let Some(j) = by_index {
             let key = r.drawn[j].to_string();
@@ -224,13 +224,14 @@ fn grouped(by: &str, s: &SweepSpec, groups: &mut [(String, Summary)]) -> String 
 pub fn report(a: &SweepArgs, s: &SweepSpec, sum: &Summary, wall: f64, threads: usize) -> String {
     let n = s.range.1 - s.range.0;
     let mut o = format!(
-        "excav sweep: scenario {}, samples {}..{} of {}, seed {}, {} thread(s), {:.1} s ({:.0} runs/s)\n",
+        "excav sweep: scenario {}, samples {}..{} of {}, seed {}, {} thread(s) x {}, {:.1} s ({:.0} runs/s)\n",
         a.scenario,
         s.range.0,
         s.range.1,
         s.samples,
         s.seed,
         threads,
+        a.lanes.describe(),
         wall,
         (n as f64 * s.controllers.len() as f64) / wall.max(1e-9)
     );

@@ -100,10 +100,10 @@ pub fn accommodation<T: Real>(alpha: T, beta0: T, beta1: T, beta2: T, fhat: T, d
 /// exactly for a force held over each period, with its rate dF̂/dt.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ForceFilter {
-    decay: f64,
+    pub(crate) decay: f64,
     /// e^{−dt/τ_f}/τ_f, 1/s.
-    rate_gain: f64,
-    fhat: Vector2<f64>,
+    pub(crate) rate_gain: f64,
+    pub(crate) fhat: Vector2<f64>,
 }
 
 impl ForceFilter {
@@ -138,12 +138,12 @@ impl ForceFilter {
 /// The nonlinear compliance controller around a joint PD.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Compliance {
-    pd: Pd,
-    alpha: Vector2<f64>,
-    beta0: Vector2<f64>,
-    beta1: Vector2<f64>,
-    beta2: Vector2<f64>,
-    filter: ForceFilter,
+    pub(crate) pd: Pd,
+    pub(crate) alpha: Vector2<f64>,
+    pub(crate) beta0: Vector2<f64>,
+    pub(crate) beta1: Vector2<f64>,
+    pub(crate) beta2: Vector2<f64>,
+    pub(crate) filter: ForceFilter,
 }
 
 impl Compliance {

@@ -76,9 +76,9 @@ impl Default for PdParams {
 /// The joint PD controller of Eq. 8.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pd {
-    kp: Vector3<f64>,
-    kd: Vector3<f64>,
-    gravity_comp: bool,
+    pub(crate) kp: Vector3<f64>,
+    pub(crate) kd: Vector3<f64>,
+    pub(crate) gravity_comp: bool,
 }
 
 impl Pd {

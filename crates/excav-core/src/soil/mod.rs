@@ -280,21 +280,21 @@ pub trait SoilModel {
 /// with a rock, a random stiffness field and a carved terrain (see [`profile`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct RatchetSoil {
-    params: SoilParams,
-    k: Vector2<f64>,
-    b: Vector2<f64>,
-    m: Vector2<f64>,
-    env: Vector2<f64>,
-    in_soil: bool,
-    failures: u32,
-    homogeneous: bool,
-    profile: ProfileParams,
-    field: Option<Grid>,
-    terrain: Terrain,
-    rock_active: bool,
-    rock_inside: bool,
-    rock_breakouts: u32,
-    fee: Option<Fee>,
+    pub(crate) params: SoilParams,
+    pub(crate) k: Vector2<f64>,
+    pub(crate) b: Vector2<f64>,
+    pub(crate) m: Vector2<f64>,
+    pub(crate) env: Vector2<f64>,
+    pub(crate) in_soil: bool,
+    pub(crate) failures: u32,
+    pub(crate) homogeneous: bool,
+    pub(crate) profile: ProfileParams,
+    pub(crate) field: Option<Grid>,
+    pub(crate) terrain: Terrain,
+    pub(crate) rock_active: bool,
+    pub(crate) rock_inside: bool,
+    pub(crate) rock_breakouts: u32,
+    pub(crate) fee: Option<Fee>,
 }
 
 fn check_nonneg(key: &str, v: f64) -> Result<()> {

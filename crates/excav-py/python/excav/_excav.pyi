@@ -246,6 +246,7 @@ def _sweep_local(
     samples: int,
     seed: int,
     threads: Optional[int] = None,
+    lanes: str = "auto",
 ) -> SweepResult: ...
 def _sweep_plan(
     scenario: _ScenarioArg,
@@ -263,6 +264,7 @@ def _sweep_shard(
     start: int,
     end: int,
     threads: int = 1,
+    lanes: str = "auto",
 ) -> list[tuple[int, list[Union[float, str]], list[tuple[Optional[list[float]], str, Optional[str]]]]]: ...
 def _sweep_merge(
     scenario_text: str,

@@ -28,9 +28,11 @@ def _run_shard(
     start: int,
     end: int,
     threads: int = 1,
+    lanes: str = "auto",
 ) -> List[Sample]:
     """Runs samples ``start..end`` of the sweep (scenario text, ``KEY=DIST``
-    specs, controller names, total samples, seed) on ``threads`` threads.
+    specs, controller names, total samples, seed) on ``threads`` threads of
+    ``lanes`` digs in lockstep ("auto" or a width).
 
     Returns, per sample, ``(index, drawn values, [(metrics or None, status,
     error message or None) per controller])``; metrics are the values of
@@ -45,4 +47,5 @@ def _run_shard(
         start,
         end,
         threads,
+        lanes,
     )

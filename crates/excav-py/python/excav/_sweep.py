@@ -56,6 +56,15 @@ def _bounds(samples: int, shards: int) -> List[Tuple[int, int]]:
     return [(a, b) for a, b in zip(cuts, cuts[1:]) if b > a]
 
 
+def _lanes(lanes: Union[int, str]) -> str:
+    """``lanes`` as the core reads it: "auto" or a width (checked there)."""
+    if isinstance(lanes, bool) or not isinstance(lanes, (int, str)):
+        raise _excav.ParameterError(
+            f"lanes: expected \"auto\" or one of 1, 2, 4, 8, 16, got {lanes!r}"
+        )
+    return str(lanes)
+
+
 def sweep(
     scenario: ScenarioArg = "paper-moving",
     *,
@@ -64,6 +73,7 @@ def sweep(
     seed: int = 1,
     controllers: Union[str, Sequence[str]] = ("pd", "compliance"),
     threads: Optional[int] = None,
+    lanes: Union[int, str] = "auto",
     executor: Optional[cf.Executor] = None,
     shards: Optional[int] = None,
     timeout: Optional[float] = None,
@@ -80,6 +90,10 @@ def sweep(
     - ``controllers``: names, the first is the baseline of ``summary()["paired"]``.
     - ``threads``: worker threads here (default: every core); with an
       executor, threads per shard (default 1).
+    - ``lanes``: digs stepped in lockstep on each thread, one per SIMD lane:
+      ``"auto"`` (one register's worth on the widest instruction set the
+      CPU has), or 1 (the scalar loop), 2, 4, 8 or 16. Digs the lane kernel
+      does not cover run one at a time; the result is the same for any value.
     - ``executor``: any ``concurrent.futures.Executor`` (thread or process
       pool, ``dask.distributed.Client.get_executor()``, a Ray adapter): the
       sweep is cut into ``shards`` index ranges (default 4 per worker, or 8)
@@ -97,10 +111,11 @@ def sweep(
     seed = _int("seed", seed, 0, 2**64 - 1)
     if threads is not None:
         threads = _int("threads", threads, 1, 1024)
+    lanes = _lanes(lanes)
     if executor is None:
         if shards is not None:
             raise _excav.ParameterError("shards: only with an executor")
-        return _excav._sweep_local(scenario, specs, names, samples, seed, threads)
+        return _excav._sweep_local(scenario, specs, names, samples, seed, threads, lanes)
     if not isinstance(executor, cf.Executor) and not hasattr(executor, "submit"):
         raise TypeError(f"executor: expected a concurrent.futures.Executor, got {type(executor).__name__}")
     text, canonical = _excav._sweep_plan(scenario, specs, names, samples, seed)
@@ -113,7 +128,9 @@ def sweep(
     try:
         for a, b in _bounds(samples, shards):
             futures.append(
-                executor.submit(_run_shard, text, canonical, names, samples, seed, a, b, per_shard)
+                executor.submit(
+                    _run_shard, text, canonical, names, samples, seed, a, b, per_shard, lanes
+                )
             )
         deadline = None if timeout is None else time.monotonic() + timeout
         parts = []

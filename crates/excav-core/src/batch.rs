@@ -1,0 +1,660 @@
+//! The lockstep batch engine: W digs stepped together, one per SIMD lane.
+//!
+//! A lane is loaded from a built scalar [`Simulator`] (its step 0 already
+//! observed), so setting a dig up stays one implementation; from then on
+//! the lanes run the closed loop of [`Simulator::step`] with the same
+//! generic physics ([`plant_substep`], [`PlantPoint`], the IK, the PD and
+//! the compliance laws, the path), every data-dependent branch a per-lane
+//! selection. A lane that finishes, fails or diverges is retired with its
+//! metrics (or error) and refilled from the job queue while the others go
+//! on. Lane i equals the scalar simulator of the same dig to the bit.
+//!
+//! The lane kernel covers the homogeneous ratchet soil over flat ground
+//! (fixed or moving set point), the one-pass trench, ideal sensors and
+//! actuators, and the `pd` and `compliance` controllers without gravity
+//! compensation ([`lane_kernel_covers`]); everything else (layers, rock,
+//! random field, carving, FEE, multi-pass paths, sensor and actuator models,
+//! `adaptive`, `external`, gravity compensation) runs through the scalar path.
+
+use crate::actuator::ActuatorParams;
+use crate::arm::{Arm, ArmCoeffs, Trig};
+use crate::control::compliance::{accommodation, filter_step};
+use crate::control::pd::{command_errors, pd_torque};
+use crate::control::trajectory::trench_point;
+use crate::control::{AnyController, ControllerKind};
+use crate::error::{Error, Result};
+use crate::lanes::{Isa, LaneKernel, Lanes, Mask, Real, dispatch};
+use crate::sim::{
+    DIVERGED_JOINT_RATE, HeldTorque, Metrics, MetricsAcc, PlantPoint, Simulator, StepRecord,
+    TRIG_REFRESH, mass_change_impact, plant_substep,
+};
+use crate::soil::{FlatSoil, Setpoint};
+use nalgebra::{Vector2, Vector3};
+
+/// Whether the lane kernel covers this simulator (otherwise it runs on the
+/// scalar path): see the module docs.
+pub fn lane_kernel_covers(sim: &Simulator) -> bool {
+    let gravity_comp = match &sim.ctrl {
+        AnyController::Pd(p) => p.gravity_comp,
+        AnyController::Compliance(c) => c.pd.gravity_comp,
+        _ => return false,
+    };
+    !gravity_comp
+        && sim.soil.is_flat_homogeneous()
+        && sim.cfg.actuator == ActuatorParams::default()
+        && sim.sensor.is_ideal()
+        && sim.path.passes <= 1
+        && sim.k == 0
+}
+
+/// Where a batch takes its digs from and hands its results to.
+pub trait Jobs {
+    /// The next dig (an id and its built simulator at step 0), if any.
+    fn next(&mut self) -> Option<(usize, Simulator)>;
+    /// The outcome of dig `id`: its metrics, or why it failed.
+    fn done(&mut self, id: usize, result: Result<Metrics>);
+}
+
+/// Runs every job of `jobs` to its end, `lanes` digs at a time in lockstep
+/// (1, 2, 4, 8 or 16; another count runs 1 at a time), compiled for `isa`.
+/// All jobs must have the controller `kind` and `substeps` plant substeps
+/// and be covered by the lane kernel ([`lane_kernel_covers`]).
+pub fn run_batch<J: Jobs>(
+    isa: Isa,
+    lanes: usize,
+    kind: ControllerKind,
+    substeps: u32,
+    jobs: &mut J,
+) {
+    let k = Kernel {
+        jobs,
+        kind,
+        substeps,
+    };
+    match lanes {
+        16 => dispatch::<16, _>(isa, k),
+        8 => dispatch::<8, _>(isa, k),
+        4 => dispatch::<4, _>(isa, k),
+        2 => dispatch::<2, _>(isa, k),
+        _ => dispatch::<1, _>(isa, k),
+    }
+}
+
+/// The batch run as a lane kernel.
+struct Kernel<'a, J> {
+    jobs: &'a mut J,
+    kind: ControllerKind,
+    substeps: u32,
+}
+
+impl<J: Jobs> LaneKernel for Kernel<'_, J> {
+    type Output = ();
+    #[inline(always)]
+    fn run<const W: usize>(self) {
+        let mut b = Batch::<W>::new(self.kind, self.substeps);
+        let mut live = 0;
+        for i in 0..W {
+            if b.refill(i, self.jobs) {
+                live += 1;
+            }
+        }
+        while live > 0 {
+            b.step();
+            for i in 0..W {
+                let Some(id) = b.job[i] else { continue };
+                let out = if let Some(e) = b.err[i].take() {
+                    Some(Err(e))
+                } else if b.k.lane(i) >= b.n_steps.lane(i) {
+                    Some(Ok(b.metrics(i)))
+                } else {
+                    None
+                };
+                if let Some(r) = out {
+                    self.jobs.done(id, r);
+                    if !b.refill(i, self.jobs) {
+                        live -= 1;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The metric sums of [`MetricsAcc`], per lane.
+#[derive(Debug, Clone, Copy, Default)]
+struct Acc<T> {
+    max_e: T,
+    sum_e2: T,
+    n_e: T,
+    final_x: T,
+    peak: [T; 2],
+    max_xf: [T; 2],
+    work: T,
+    t: T,
+    sum_df: [T; 2],
+    sum_ff: [T; 2],
+}
+
+/// W digs in lockstep: per-lane parameters and state, structure of arrays.
+pub struct Batch<const W: usize> {
+    kind: ControllerKind,
+    substeps: u32,
+    /// The job in each lane (None: idle).
+    job: [Option<usize>; W],
+    /// A lane's failure during the current step (the first only).
+    err: [Option<Error>; W],
+    /// Each lane's arm (for the plastic impact, a rare per-lane path).
+    arms: [Arm; W],
+    arm: ArmCoeffs<Lanes<W>>,
+    soil: FlatSoil<Lanes<W>>,
+    s_slope: Lanes<W>,
+    s_offset: Lanes<W>,
+    /// 1 for the moving set point, 0 for the fixed one.
+    moving: Lanes<W>,
+    start: [Lanes<W>; 2],
+    end_x: Lanes<W>,
+    duration: Lanes<W>,
+    phi: Lanes<W>,
+    phi_sc: [Lanes<W>; 2],
+    elbow: Lanes<W>,
+    path_end: Lanes<W>,
+    dt: Lanes<W>,
+    h: Lanes<W>,
+    n_steps: Lanes<W>,
+    kp: [Lanes<W>; 3],
+    kd: [Lanes<W>; 3],
+    alpha: [Lanes<W>; 2],
+    beta0: [Lanes<W>; 2],
+    beta1: [Lanes<W>; 2],
+    beta2: [Lanes<W>; 2],
+    decay: Lanes<W>,
+    rate_gain: Lanes<W>,
+    m_decay: Lanes<W>,
+    m_rate_gain: Lanes<W>,
+    // State.
+    x: [Lanes<W>; 6],
+    /// Control step k (an integer in an f64).
+    k: Lanes<W>,
+    cmd: [Lanes<W>; 3],
+    tau_prev: [Lanes<W>; 3],
+    point: PlantPoint<Lanes<W>>,
+    shifts: Lanes<W>,
+    fhat: [Lanes<W>; 2],
+    m_fhat: [Lanes<W>; 2],
+    failures: Lanes<W>,
+    acc: Acc<Lanes<W>>,
+    // The record of the current step.
+    r_tip_des: [Lanes<W>; 2],
+    r_tip_cmd: [Lanes<W>; 2],
+    r_q_cmd: [Lanes<W>; 3],
+    r_force: [Lanes<W>; 2],
+    r_force_bk: [Lanes<W>; 2],
+    r_xf: [Lanes<W>; 2],
+    r_beta: [Lanes<W>; 2],
+    r_depth_err: Lanes<W>,
+}
+
+impl<const W: usize> Batch<W> {
+    /// An empty batch for controller `kind` at `substeps` plant substeps.
+    pub fn new(kind: ControllerKind, substeps: u32) -> Self {
+        let z = Lanes::<W>::default();
+        let arm = Arm::default();
+        let sim_point = PlantPoint::at_state(
+            &ArmCoeffs::from_fn(|_| *arm.coeffs()),
+            &FlatSoil::<Lanes<W>>::default(),
+            Trig::of(&[z; 3]),
+            &[z; 3],
+        );
+        Batch {
+            kind,
+            substeps,
+            job: [None; W],
+            err: std::array::from_fn(|_| None),
+            arms: [arm; W],
+            arm: ArmCoeffs::from_fn(|_| *arm.coeffs()),
+            soil: FlatSoil::default(),
+            s_slope: z,
+            s_offset: z,
+            moving: z,
+            start: [z; 2],
+            end_x: z,
+            duration: Lanes::splat(1.0),
+            phi: z,
+            phi_sc: [z; 2],
+            elbow: Lanes::splat(-1.0),
+            path_end: z,
+            dt: Lanes::splat(1e-3),
+            h: Lanes::splat(1e-3),
+            n_steps: z,
+            kp: [z; 3],
+            kd: [z; 3],
+            alpha: [z; 2],
+            beta0: [z; 2],
+            beta1: [z; 2],
+            beta2: [z; 2],
+            decay: z,
+            rate_gain: z,
+            m_decay: z,
+            m_rate_gain: z,
+            x: [z; 6],
+            k: z,
+            cmd: [z; 3],
+            tau_prev: [z; 3],
+            point: sim_point,
+            shifts: z,
+            fhat: [z; 2],
+            m_fhat: [z; 2],
+            failures: z,
+            acc: Acc::default(),
+            r_tip_des: [z; 2],
+            r_tip_cmd: [z; 2],
+            r_q_cmd: [z; 3],
+            r_force: [z; 2],
+            r_force_bk: [z; 2],
+            r_xf: [z; 2],
+            r_beta: [z; 2],
+            r_depth_err: z,
+        }
+    }
+
+    /// Whether a lane is running a dig.
+    pub fn is_busy(&self, i: usize) -> bool {
+        self.job[i].is_some()
+    }
+
+    /// Loads lane `i` from the next job of `jobs`; false (the lane idles, a
+    /// copy of the others' work) when there is none.
+    fn refill<J: Jobs>(&mut self, i: usize, jobs: &mut J) -> bool {
+        while let Some((id, sim)) = jobs.next() {
+            if sim.is_finished() {
+                jobs.done(id, Ok(sim.metrics()));
+                continue;
+            }
+            self.load(i, id, &sim);
+            return true;
+        }
+        self.job[i] = None;
+        false
+    }
+
+    /// Puts the simulator `sim` (at step 0, covered by the lane kernel and
+    /// of this batch's controller and substeps) into lane `i` as job `id`.
+    pub fn load(&mut self, i: usize, id: usize, sim: &Simulator) {
+        debug_assert!(lane_kernel_covers(sim) && sim.ctrl.kind() == self.kind);
+        debug_assert_eq!(sim.cfg.substeps, self.substeps);
+        let set = |l: &mut Lanes<W>, v: f64| l.set_lane(i, v);
+        let set2 = |l: &mut [Lanes<W>; 2], v: [f64; 2]| {
+            l[0].set_lane(i, v[0]);
+            l[1].set_lane(i, v[1]);
+        };
+        let set3 = |l: &mut [Lanes<W>; 3], v: [f64; 3]| {
+            for k in 0..3 {
+                l[k].set_lane(i, v[k]);
+            }
+        };
+        self.job[i] = Some(id);
+        self.err[i] = None;
+        self.arms[i] = sim.arm;
+        let c = sim.arm.coeffs();
+        for r in 0..3 {
+            set3(&mut self.arm.a[r], c.a[r]);
+        }
+        set3(&mut self.arm.gb, c.gb);
+        set3(&mut self.arm.l, c.l);
+        set(&mut self.arm.inv_2l1l2, c.inv_2l1l2);
+        let s = &sim.soil;
+        set2(&mut self.soil.k, s.k.into());
+        set2(&mut self.soil.b, s.b.into());
+        set2(&mut self.soil.m, s.m.into());
+        set2(&mut self.soil.env, s.env.into());
+        set(&mut self.soil.ground_y, s.params.ground_y);
+        set(&mut self.soil.in_soil, if s.in_soil { 1.0 } else { 0.0 });
+        set(&mut self.s_slope, s.params.s_dist_slope);
+        set(&mut self.s_offset, s.params.s_dist_offset);
+        set(
+            &mut self.moving,
+            if s.params.setpoint == Setpoint::Moving {
+                1.0
+            } else {
+                0.0
+            },
+        );
+        set(&mut self.failures, f64::from(s.failures));
+        let p = &sim.path;
+        set2(&mut self.start, p.start.into());
+        set(&mut self.end_x, p.end_x);
+        set(&mut self.duration, p.duration);
+        set(&mut self.phi, p.bucket_angle);
+        set2(&mut self.phi_sc, [sim.phi_sc.0, sim.phi_sc.1]);
+        let cfg = &sim.cfg;
+        set(&mut self.elbow, cfg.elbow.sign());
+        set(&mut self.path_end, cfg.path_duration + 1e-9 * cfg.dt);
+        set(&mut self.dt, cfg.dt);
+        set(&mut self.h, cfg.dt / cfg.substeps as f64);
+        set(&mut self.n_steps, cfg.n_steps as f64);
+        set(&mut self.m_decay, sim.metric_filter.decay);
+        set(&mut self.m_rate_gain, sim.metric_filter.rate_gain);
+        set2(&mut self.m_fhat, sim.metric_filter.fhat.into());
+        let pd = match &sim.ctrl {
+            AnyController::Pd(p) => p,
+            AnyController::Compliance(c) => {
+                set2(&mut self.alpha, c.alpha.into());
+                set2(&mut self.beta0, c.beta0.into());
+                set2(&mut self.beta1, c.beta1.into());
+                set2(&mut self.beta2, c.beta2.into());
+                set(&mut self.decay, c.filter.decay);
+                set(&mut self.rate_gain, c.filter.rate_gain);
+                set2(&mut self.fhat, c.filter.fhat.into());
+                &c.pd
+            }
+            _ => unreachable!("lane_kernel_covers admits pd and compliance only"),
+        };
+        set3(&mut self.kp, pd.kp.into());
+        set3(&mut self.kd, pd.kd.into());
+        let x: [f64; 6] = sim.x.into();
+        for (l, v) in self.x.iter_mut().zip(x) {
+            l.set_lane(i, v);
+        }
+        set(&mut self.k, sim.k as f64);
+        set3(&mut self.cmd, sim.rec.ctrl.tau.into());
+        set3(&mut self.tau_prev, sim.tau_prev.into());
+        set(&mut self.shifts, f64::from(sim.trig_shifts));
+        let a = &sim.acc;
+        let acc = &mut self.acc;
+        set(&mut acc.max_e, a.max_e);
+        set(&mut acc.sum_e2, a.sum_e2);
+        set(&mut acc.n_e, a.n_e as f64);
+        set(&mut acc.final_x, a.final_x);
+        set2(&mut acc.peak, a.peak.into());
+        set2(&mut acc.max_xf, a.max_xf.into());
+        set(&mut acc.work, a.work);
+        set(&mut acc.t, a.t);
+        set2(&mut acc.sum_df, a.sum_df.into());
+        set2(&mut acc.sum_ff, a.sum_ff.into());
+        let r = &sim.rec;
+        set2(&mut self.r_tip_des, r.tip_des.into());
+        set2(&mut self.r_tip_cmd, r.tip_cmd.into());
+        set3(&mut self.r_q_cmd, r.ctrl.q_cmd.into());
+        set2(&mut self.r_force, r.force.into());
+        set2(&mut self.r_force_bk, r.force_bk.into());
+        set2(&mut self.r_xf, r.ctrl.accommodation.into());
+        set2(&mut self.r_beta, r.ctrl.beta.into());
+        set(&mut self.r_depth_err, r.depth_err);
+        // The plant at every lane's state again: the other lanes' values
+        // come out the same bits, lane i gets the new dig's.
+        let mut trig = self.point.trig;
+        for k in 0..3 {
+            trig.s[k].set_lane(i, sim.point.trig.s[k]);
+            trig.c[k].set_lane(i, sim.point.trig.c[k]);
+        }
+        let qd = [self.x[3], self.x[4], self.x[5]];
+        self.point = PlantPoint::at_state(&self.arm, &self.soil, trig, &qd);
+    }
+
+    /// The metrics of lane `i` so far.
+    pub fn metrics(&self, i: usize) -> Metrics {
+        let a = &self.acc;
+        let v2 = |x: &[Lanes<W>; 2]| Vector2::new(x[0].lane(i), x[1].lane(i));
+        MetricsAcc {
+            max_e: a.max_e.lane(i),
+            sum_e2: a.sum_e2.lane(i),
+            n_e: a.n_e.lane(i) as u64,
+            final_x: a.final_x.lane(i),
+            peak: v2(&a.peak),
+            max_xf: v2(&a.max_xf),
+            work: a.work.lane(i),
+            t: a.t.lane(i),
+            sum_df: v2(&a.sum_df),
+            sum_ff: v2(&a.sum_ff),
+            sat: 0.0,
+            blocked: 0.0,
+        }
+        .metrics(self.failures.lane(i) as u32, 0)
+    }
+
+    /// The record of lane `i`'s current step (as [`Simulator::record`]).
+    pub fn record(&self, i: usize) -> StepRecord {
+        let v2 = |x: &[Lanes<W>; 2]| Vector2::new(x[0].lane(i), x[1].lane(i));
+        let v3 = |x: &[Lanes<W>; 3]| Vector3::new(x[0].lane(i), x[1].lane(i), x[2].lane(i));
+        let x = &self.x;
+        let mut r = StepRecord {
+            step: self.k.lane(i) as u64,
+            t: self.k.lane(i) * self.dt.lane(i),
+            q: Vector3::new(x[0].lane(i), x[1].lane(i), x[2].lane(i)),
+            qd: Vector3::new(x[3].lane(i), x[4].lane(i), x[5].lane(i)),
+            tau: v3(&self.cmd),
+            tip: v2(&self.point.tip),
+            tip_des: v2(&self.r_tip_des),
+            tip_cmd: v2(&self.r_tip_cmd),
+            force: v2(&self.r_force),
+            force_sensor: v2(&self.r_force),
+            force_bk: v2(&self.r_force_bk),
+            env: v2(&self.soil.env),
+            depth_err: self.r_depth_err.lane(i),
+            in_soil: self.soil.in_soil.lane(i) > 0.0,
+            failures: self.failures.lane(i) as u32,
+            ..StepRecord::default()
+        };
+        r.ctrl.tau = r.tau;
+        r.ctrl.q_cmd = v3(&self.r_q_cmd);
+        r.ctrl.tip_cmd = r.tip_cmd;
+        if self.kind == ControllerKind::Compliance {
+            r.ctrl.accommodation = v2(&self.r_xf);
+            r.ctrl.fhat = v2(&self.fhat);
+            r.ctrl.beta = v2(&self.r_beta);
+        }
+        r
+    }
+
+    /// Records the first failure of each lane in `fail` (busy lanes only).
+    #[inline(always)]
+    fn fail(&mut self, fail: <Lanes<W> as Real>::Mask, e: impl Fn(usize) -> Error) {
+        if fail.any() {
+            for i in 0..W {
+                if fail.lane(i) && self.job[i].is_some() && self.err[i].is_none() {
+                    self.err[i] = Some(e(i));
+                }
+            }
+        }
+    }
+
+    /// Advances every lane one control period, then observes the new step:
+    /// [`Simulator::step`], lane by lane.
+    #[inline(always)]
+    pub fn step(&mut self) {
+        let c = Lanes::<W>::splat;
+        let cmd = self.cmd;
+        let h = self.h;
+        let t0 = self.k * self.dt;
+        let step = self.k;
+        for s in 0..self.substeps {
+            let q_before = [self.x[0], self.x[1], self.x[2]];
+            let elapsed = c(s as f64) * h;
+            plant_substep(
+                &self.arm,
+                &self.soil,
+                &HeldTorque(cmd),
+                &self.point,
+                t0 + elapsed,
+                h,
+                &mut self.x,
+            );
+            let x = self.x;
+            let q = [x[0], x[1], x[2]];
+            let qd = [x[3], x[4], x[5]];
+            // Finite angles, and rates within the divergence bound (NaN fails too).
+            let bound = |v: Lanes<W>| v.abs().le(c(DIVERGED_JOINT_RATE));
+            let ok = q[0].is_finite()
+                & q[1].is_finite()
+                & q[2].is_finite()
+                & bound(qd[0])
+                & bound(qd[1])
+                & bound(qd[2]);
+            let t_fail = t0 + c((s + 1) as f64) * h;
+            self.fail(!ok, |i| Error::Diverged {
+                t: t_fail.lane(i),
+                step: step.lane(i) as u64,
+            });
+            // ∫ τ·θ̇ dt with τ held: τ·Δθ (a dot product as nalgebra sums it).
+            let d: [Lanes<W>; 3] = std::array::from_fn(|k| q[k] - q_before[k]);
+            self.acc.work += cmd[0] * d[0] + cmd[1] * d[1] + cmd[2] * d[2];
+            // The new state's trig by angle sums, directly every TRIG_REFRESH.
+            self.shifts += c(1.0);
+            let abs = |q: &[Lanes<W>; 3]| [q[0], q[0] + q[1], q[0] + q[1] + q[2]];
+            let (pa, pb) = (abs(&q), abs(&q_before));
+            let (shifted, shift_ok) = self
+                .point
+                .trig
+                .shift(&std::array::from_fn(|k| pa[k] - pb[k]));
+            let keep = self.shifts.lt(c(f64::from(TRIG_REFRESH))) & shift_ok;
+            let trig = if keep.all() {
+                shifted
+            } else {
+                Trig::select(keep, &shifted, &Trig::of(&q))
+            };
+            self.shifts = Real::select(keep, self.shifts, c(0.0));
+            let tip = self.arm.tip(&trig);
+            // Soil events after the substep (RatchetSoil::after_substep on
+            // the homogeneous soil over flat ground).
+            let soil = &mut self.soil;
+            let below = tip[1].lt(soil.ground_y);
+            let inside = soil.in_soil.gt(c(0.0));
+            let enter = !inside & below;
+            let leave = inside & !below;
+            let depth = (soil.ground_y - tip[1]).max(c(0.0));
+            let s_dist = self.s_slope * depth + self.s_offset; // Eq. 6
+            let fail = inside & below & self.moving.gt(c(0.0)) & (soil.env[0] - tip[0]).gt(s_dist); // Eq. 5
+            let reset = enter | fail;
+            soil.env = [0, 1].map(|a| Real::select(reset, tip[a], soil.env[a]));
+            soil.in_soil = Real::select(enter, c(1.0), Real::select(leave, c(0.0), soil.in_soil));
+            self.failures = Real::select(fail, self.failures + c(1.0), self.failures);
+            // Entry picks up the carried mass at rest: a plastic impact.
+            let zero = c(0.0);
+            let heavier = enter & (soil.m[0].gt(zero) | soil.m[1].gt(zero));
+            if heavier.any() {
+                for i in 0..W {
+                    if heavier.lane(i) {
+                        let lane3 = |v: &[Lanes<W>; 3]| {
+                            Vector3::new(v[0].lane(i), v[1].lane(i), v[2].lane(i))
+                        };
+                        let m = Vector2::new(soil.m[0].lane(i), soil.m[1].lane(i));
+                        let qd_plus = mass_change_impact(
+                            &self.arms[i],
+                            &lane3(&q),
+                            &lane3(&qd),
+                            &Vector2::zeros(),
+                            &m,
+                        );
+                        for k in 0..3 {
+                            self.x[3 + k].set_lane(i, qd_plus[k]);
+                        }
+                    }
+                }
+            }
+            let qd = [self.x[3], self.x[4], self.x[5]];
+            self.point = PlantPoint::at_state(&self.arm, &self.soil, trig, &qd);
+        }
+        self.tau_prev = cmd;
+        self.k += c(1.0);
+        self.observe();
+    }
+
+    /// The desired motion, measured force and command at the current state,
+    /// the record and the metrics ([`Simulator`]'s `observe`, lane by lane).
+    #[inline(always)]
+    fn observe(&mut self) {
+        let c = Lanes::<W>::splat;
+        let t = self.k * self.dt;
+        let step = self.k;
+        let x = self.x;
+        let q = [x[0], x[1], x[2]];
+        let qd = [x[3], x[4], x[5]];
+        let (pos, vel) = trench_point(&self.start, self.end_x, self.duration, t);
+        let l3 = self.arm.l[2];
+        let (sp, cp) = (self.phi_sc[0], self.phi_sc[1]);
+        let (sol, reach) =
+            self.arm
+                .ik_wrist(pos[0] - l3 * cp, pos[1] - l3 * sp, self.phi, self.elbow);
+        let (qd_des, rates_ok) = sol.rates_lanes(vel[0], vel[1]);
+        self.fail(!(reach & rates_ok), |i| Error::Unreachable {
+            t: t.lane(i),
+            step: step.lane(i) as u64,
+            x: pos[0].lane(i),
+            y: pos[1].lane(i),
+        });
+        let (force, force_bk, ok) = self.point.measured_force(&self.tau_prev);
+        let finite = force[0].is_finite() & force[1].is_finite();
+        self.fail(!(ok & finite), |i| Error::Diverged {
+            t: t.lane(i),
+            step: step.lane(i) as u64,
+        });
+        let trig = self.point.trig;
+        let (q_cmd, e, tip_cmd, xf) = match self.kind {
+            ControllerKind::Compliance => {
+                let rate = filter_step(self.decay, self.rate_gain, &mut self.fhat, &force);
+                let mut xf = [c(0.0); 2];
+                for a in 0..2 {
+                    let (x_f, beta) = accommodation(
+                        self.alpha[a],
+                        self.beta0[a],
+                        self.beta1[a],
+                        self.beta2[a],
+                        self.fhat[a],
+                        rate[a],
+                    );
+                    xf[a] = x_f;
+                    self.r_beta[a] = beta;
+                }
+                let tip_cmd = [pos[0] - xf[0], pos[1] - xf[1]]; // Eq. 12
+                let (wx, wy) = sol.wrist();
+                let (sol_c, reach_c) =
+                    self.arm
+                        .ik_wrist(wx - xf[0], wy - xf[1], self.phi, self.elbow);
+                self.fail(!reach_c, |i| Error::Unreachable {
+                    t: t.lane(i),
+                    step: step.lane(i) as u64,
+                    x: tip_cmd[0].lane(i),
+                    y: tip_cmd[1].lane(i),
+                });
+                let (q_cmd, e) = command_errors(&sol_c, &q, &trig);
+                (q_cmd, e, tip_cmd, xf)
+            }
+            _ => {
+                let (q_cmd, e) = command_errors(&sol, &q, &trig);
+                (q_cmd, e, pos, [c(0.0); 2])
+            }
+        };
+        let tau = pd_torque(&self.kp, &self.kd, &e, &qd_des, &qd);
+        let finite = tau[0].is_finite() & tau[1].is_finite() & tau[2].is_finite();
+        self.fail(!finite, |i| Error::Diverged {
+            t: t.lane(i),
+            step: step.lane(i) as u64,
+        });
+        let tip = self.point.tip;
+        let depth_err = tip[1] - pos[1];
+        filter_step(self.m_decay, self.m_rate_gain, &mut self.m_fhat, &force);
+        let fhat = self.m_fhat;
+        let a = &mut self.acc;
+        let in_path = t.le(self.path_end);
+        a.max_e = Real::select(in_path, a.max_e.max(depth_err.abs()), a.max_e);
+        a.sum_e2 = Real::select(in_path, a.sum_e2 + depth_err * depth_err, a.sum_e2);
+        a.n_e = Real::select(in_path, a.n_e + c(1.0), a.n_e);
+        for k in 0..2 {
+            let dev = pos[k] - tip[k];
+            a.sum_df[k] = Real::select(in_path, a.sum_df[k] + dev * fhat[k], a.sum_df[k]);
+            a.sum_ff[k] = Real::select(in_path, a.sum_ff[k] + fhat[k] * fhat[k], a.sum_ff[k]);
+            a.peak[k] = a.peak[k].max(force[k].abs());
+            a.max_xf[k] = a.max_xf[k].max(xf[k].abs());
+        }
+        a.final_x = (tip[0] - pos[0]).abs();
+        a.t = t;
+        self.cmd = tau;
+        self.r_tip_des = pos;
+        self.r_tip_cmd = tip_cmd;
+        self.r_q_cmd = q_cmd;
+        self.r_force = force;
+        self.r_force_bk = force_bk;
+        self.r_xf = xf;
+        self.r_depth_err = depth_err;
+    }
+}
