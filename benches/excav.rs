@@ -244,8 +244,95 @@ fn lanes_plant(c: &mut Criterion) {
     g.finish();
 }
 
+/// The closed-loop step (`Simulator::step` and the batch engine's
+/// `Batch::step`), amortised per dig-step: one dig at a time, and W digs in
+/// lockstep at each width and instruction set, `BATCH_STEPS` steps an
+/// iteration from a loaded mid-dig state of the paper's moving soil (each
+/// lane's soil stiffness a little different).
+fn batch_step(c: &mut Criterion) {
+    use excav::batch::Batch;
+    use excav::lanes::{Isa, LaneKernel, dispatch};
+    use std::any::Any;
+    const BATCH_STEPS: usize = 100;
+    const WARM: usize = 25_000;
+    fn sims(kind: ControllerKind, n: usize) -> Vec<excav::Simulator> {
+        (0..n)
+            .map(|i| {
+                let mut sc = Scenario::paper_moving();
+                sc.controller = kind;
+                sc.soil.k[0] *= 1.0 + 0.01 * i as f64;
+                sc.build().unwrap()
+            })
+            .collect()
+    }
+    /// BATCH_STEPS steps of a batch of any width (found by downcasting).
+    struct Steps<'a>(&'a mut dyn Any);
+    impl LaneKernel for Steps<'_> {
+        type Output = ();
+        #[inline(always)]
+        fn run<const W: usize>(self) {
+            let b = self.0.downcast_mut::<Batch<W>>().unwrap();
+            for _ in 0..BATCH_STEPS {
+                b.step();
+            }
+        }
+    }
+    fn widths<const W: usize>(
+        g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+        kind: ControllerKind,
+    ) {
+        for isa in Isa::ALL.into_iter().filter(|i| i.available()) {
+            let mut b = Batch::<W>::new(kind, 1);
+            for (i, sim) in sims(kind, W).iter().enumerate() {
+                b.load(i, i, sim);
+            }
+            for _ in 0..WARM / BATCH_STEPS {
+                dispatch::<W, _>(isa, Steps(&mut b));
+            }
+            g.throughput(Throughput::Elements((BATCH_STEPS * W) as u64));
+            let id = BenchmarkId::new(format!("{}/{}", kind.name(), isa.name()), W);
+            g.bench_function(id, |bch| {
+                bch.iter(|| {
+                    dispatch::<W, _>(isa, Steps(&mut b));
+                    if !(0..W).all(|i| b.is_busy(i) && b.record(i).step < 69_000) {
+                        for (i, sim) in sims(kind, W).iter().enumerate() {
+                            b.load(i, i, sim);
+                        }
+                    }
+                })
+            });
+        }
+    }
+    let mut g = c.benchmark_group("batch_step");
+    for kind in [ControllerKind::Pd, ControllerKind::Compliance] {
+        let mut sim = sims(kind, 1).remove(0);
+        for _ in 0..WARM {
+            sim.step().unwrap();
+        }
+        g.throughput(Throughput::Elements(BATCH_STEPS as u64));
+        g.bench_function(
+            BenchmarkId::new(format!("{}/scalar", kind.name()), 1),
+            |bch| {
+                bch.iter(|| {
+                    for _ in 0..BATCH_STEPS {
+                        if sim.is_finished() {
+                            sim.reset().unwrap();
+                        }
+                        black_box(sim.step().unwrap());
+                    }
+                })
+            },
+        );
+        widths::<2>(&mut g, kind);
+        widths::<4>(&mut g, kind);
+        widths::<8>(&mut g, kind);
+    }
+    g.finish();
+}
+
 criterion_group!(
     benches,
+    batch_step,
     lanes_plant,
     dynamics,
     rk4_step,

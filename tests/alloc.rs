@@ -128,7 +128,11 @@ fn stepping_allocates_nothing() {
 #[test]
 fn a_batch_step_allocates_nothing() {
     use excav::batch::Batch;
-    for controller in [ControllerKind::Pd, ControllerKind::Compliance] {
+    for controller in [
+        ControllerKind::Pd,
+        ControllerKind::Compliance,
+        ControllerKind::Adaptive,
+    ] {
         let mut sc = Scenario::paper_moving();
         sc.controller = controller;
         let mut b = Batch::<4>::new(controller, 1);

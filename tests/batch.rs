@@ -1,8 +1,9 @@
 //! The lockstep batch engine against the scalar simulator: lane i of a
 //! batch must be the scalar `Simulator` of the same dig to the bit — every
 //! column of every step's record and every metric — for the built-in
-//! scenarios the lane kernel covers, both set points, pd and compliance,
-//! and random per-lane soils, arms, gains, filters and paths; at every
+//! scenarios the lane kernel covers, both set points, pd, compliance and
+//! adaptive,
+//! and random per-lane soils, arms, gains, filters, torque limits and paths; at every
 //! width and on every instruction set this CPU runs; and lanes that finish
 //! at different times are refilled without disturbing the others.
 
@@ -45,6 +46,10 @@ fn scenarios(n: usize, seed: u64, kind: ControllerKind) -> Vec<Scenario> {
             // Different lengths, so lanes finish at different steps.
             sc.path.duration = 2.0 + 0.1 * (i % 4) as f64;
             sc.path.hold = 0.3;
+            // Torque limits that bind on some digs (saturation per lane).
+            if i % 4 == 2 {
+                sc.actuator.torque_limit = [60.0, 120.0, 25.0];
+            }
             sc
         })
         .collect()
@@ -67,7 +72,11 @@ fn scalar(sc: &Scenario) -> (Vec<StepRecord>, Result<Metrics>) {
 
 #[test]
 fn every_lane_record_and_metric_is_the_scalar_dig() {
-    for kind in [ControllerKind::Pd, ControllerKind::Compliance] {
+    for kind in [
+        ControllerKind::Pd,
+        ControllerKind::Compliance,
+        ControllerKind::Adaptive,
+    ] {
         let scs = scenarios(4, 17, kind);
         let want: Vec<_> = scs.iter().map(scalar).collect();
         let mut b = Batch::<4>::new(kind, 1);
@@ -112,13 +121,21 @@ impl Jobs for List {
 
 #[test]
 fn refilled_batches_give_the_scalar_metrics_at_every_width_and_isa() {
-    for kind in [ControllerKind::Pd, ControllerKind::Compliance] {
+    for kind in [
+        ControllerKind::Pd,
+        ControllerKind::Compliance,
+        ControllerKind::Adaptive,
+    ] {
         let scs = scenarios(11, 5, kind);
         let want: Vec<Result<Metrics>> = scs
             .iter()
             .map(|sc| build(sc).run(u64::MAX, &mut ()))
             .collect();
         assert!(want.iter().all(|w| w.is_ok()));
+        assert!(
+            want.iter()
+                .any(|w| w.as_ref().unwrap().time_saturated > 0.0)
+        );
         for isa in Isa::ALL {
             for lanes in [1, 2, 4, 8, 16] {
                 let mut jobs = List {

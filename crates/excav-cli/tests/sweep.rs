@@ -131,6 +131,25 @@ fn a_diverging_sample_is_recorded_and_the_sweep_goes_on() {
     let ok = rows.iter().filter(|r| r.ends_with(",ok,")).count();
     assert_eq!(diverged + ok, 16);
     assert!(diverged > 0 && ok > 0, "{diverged} diverged, {ok} ok");
+    // Diverging lanes retire without disturbing their neighbours: every
+    // width writes the scalar loop's bytes (the errors' times and steps too).
+    for lanes in ["1", "4", "16"] {
+        let other = sweep_csv(
+            &d,
+            &format!("div{lanes}.csv"),
+            &[
+                "--samples",
+                "16",
+                "--controllers",
+                "pd",
+                "--vary",
+                "arm.gravity=choice(9.81,5e4)",
+                "--lanes",
+                lanes,
+            ],
+        );
+        assert!(other == text.as_bytes(), "--lanes {lanes}");
+    }
     for r in rows.iter().filter(|r| r.contains(",diverged,")) {
         assert!(r.contains("5e4") || r.contains("50000"), "{r}");
         // Metrics empty, reason with the time and step.
@@ -263,6 +282,40 @@ fn golden_sweeps_are_reproduced_byte_for_byte() {
                 [a, b].concat() == want,
                 "{name}: shards at --threads {threads}"
             );
+        }
+    }
+}
+
+#[test]
+fn every_builtin_sweeps_to_the_same_bytes_in_lanes() {
+    // The lane kernel takes paper-moving and paper-fixed; layered-rock and
+    // two-pass run through the scalar path inside the same sweep.
+    let d = Tmp::new("builtins");
+    for name in ["paper-moving", "paper-fixed", "layered-rock", "two-pass"] {
+        let base = [
+            "--scenario",
+            name,
+            "--samples",
+            "6",
+            "--controllers",
+            "pd,compliance,adaptive",
+        ];
+        let one = sweep_csv(
+            &d,
+            &format!("{name}-1.csv"),
+            &[&base[..], &["--lanes", "1"]].concat(),
+        );
+        for lanes in ["2", "auto"] {
+            let many = sweep_csv(
+                &d,
+                &format!("{name}-{lanes}.csv"),
+                &[&base[..], &["--lanes", lanes]].concat(),
+            );
+            assert!(many == one, "{name}: --lanes {lanes}");
+        }
+        if name.starts_with("paper") {
+            let text = String::from_utf8(one).unwrap();
+            assert!(text.lines().skip(1).all(|l| l.ends_with(",ok,")), "{name}");
         }
     }
 }

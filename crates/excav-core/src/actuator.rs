@@ -13,6 +13,7 @@
 //!
 //! With the defaults every stage is skipped and the arm sees τ_cmd bit for bit.
 
+use crate::lanes::{Mask, Real};
 use nalgebra::Vector3;
 
 /// Actuator parameters (ideal by default).
@@ -42,6 +43,20 @@ impl Default for ActuatorParams {
     }
 }
 
+/// The command `tau` (N·m) clamped to the torque limits `limit` (0: none),
+/// per lane, and the lanes where a joint was clamped.
+#[inline(always)]
+pub fn saturate<T: Real>(limit: &[T; 3], tau: &[T; 3]) -> ([T; 3], T::Mask) {
+    let mut hit = T::Mask::splat(false);
+    let out = std::array::from_fn(|i| {
+        let lim = limit[i];
+        let over = lim.gt(T::splat(0.0)) & tau[i].abs().gt(lim);
+        hit = hit | over;
+        T::select(over, lim.copysign(tau[i]), tau[i])
+    });
+    (out, hit)
+}
+
 impl ActuatorParams {
     /// Whether any joint has friction.
     pub fn has_friction(&self) -> bool {
@@ -51,16 +66,14 @@ impl ActuatorParams {
     /// Saturates a command; returns it and whether any joint was clamped.
     #[inline]
     pub fn saturate(&self, tau: &Vector3<f64>) -> (Vector3<f64>, bool) {
-        let mut out = *tau;
-        let mut hit = false;
-        for i in 0..3 {
-            let lim = self.torque_limit[i];
-            if lim > 0.0 && out[i].abs() > lim {
-                out[i] = lim.copysign(out[i]);
-                hit = true;
-            }
-        }
-        (out, hit)
+        let (out, hit) = saturate(&self.torque_limit, &(*tau).into());
+        (Vector3::from(out), hit)
+    }
+
+    /// Whether the lane kernel covers it: no motor lag and no friction (the
+    /// torque limits are per-lane selections, [`saturate`]).
+    pub fn is_lane_kernel(&self) -> bool {
+        self.motor_tau == 0.0 && !self.has_friction()
     }
 
     /// The applied motor torque `elapsed` s into a period that started at

@@ -10,14 +10,15 @@
 //! on. Lane i equals the scalar simulator of the same dig to the bit.
 //!
 //! The lane kernel covers the homogeneous ratchet soil over flat ground
-//! (fixed or moving set point), the one-pass trench, ideal sensors and
-//! actuators, and the `pd` and `compliance` controllers without gravity
-//! compensation ([`lane_kernel_covers`]); everything else (layers, rock,
-//! random field, carving, FEE, multi-pass paths, sensor and actuator models,
-//! `adaptive`, `external`, gravity compensation) runs through the scalar path.
+//! (fixed or moving set point), the one-pass trench, ideal sensors,
+//! actuators with torque limits at most, and the `pd`, `compliance` and `adaptive` controllers without
+//! gravity compensation ([`lane_kernel_covers`]); everything else (layers,
+//! rock, random field, carving, FEE, multi-pass paths, sensor models, motor
+//! lag and joint friction, `external`, gravity compensation) runs through the scalar path.
 
-use crate::actuator::ActuatorParams;
+use crate::actuator::saturate;
 use crate::arm::{Arm, ArmCoeffs, Trig};
+use crate::control::adaptive::{AdaptiveLaw, AdaptiveState};
 use crate::control::compliance::{accommodation, filter_step};
 use crate::control::pd::{command_errors, pd_torque};
 use crate::control::trajectory::trench_point;
@@ -37,11 +38,12 @@ pub fn lane_kernel_covers(sim: &Simulator) -> bool {
     let gravity_comp = match &sim.ctrl {
         AnyController::Pd(p) => p.gravity_comp,
         AnyController::Compliance(c) => c.pd.gravity_comp,
-        _ => return false,
+        AnyController::Adaptive(a) => a.pd.gravity_comp,
+        AnyController::External(_) => return false,
     };
     !gravity_comp
         && sim.soil.is_flat_homogeneous()
-        && sim.cfg.actuator == ActuatorParams::default()
+        && sim.cfg.actuator.is_lane_kernel()
         && sim.sensor.is_ideal()
         && sim.path.passes <= 1
         && sim.k == 0
@@ -130,6 +132,7 @@ struct Acc<T> {
     peak: [T; 2],
     max_xf: [T; 2],
     work: T,
+    sat: T,
     t: T,
     sum_df: [T; 2],
     sum_ff: [T; 2],
@@ -163,12 +166,17 @@ pub struct Batch<const W: usize> {
     n_steps: Lanes<W>,
     kp: [Lanes<W>; 3],
     kd: [Lanes<W>; 3],
+    /// Joint torque limits (0: none), N·m.
+    limit: [Lanes<W>; 3],
     alpha: [Lanes<W>; 2],
     beta0: [Lanes<W>; 2],
     beta1: [Lanes<W>; 2],
     beta2: [Lanes<W>; 2],
     decay: Lanes<W>,
     rate_gain: Lanes<W>,
+    /// The adaptive law of each lane, and per lane.
+    laws: [AdaptiveLaw<f64>; W],
+    law: AdaptiveLaw<Lanes<W>>,
     m_decay: Lanes<W>,
     m_rate_gain: Lanes<W>,
     // State.
@@ -177,9 +185,12 @@ pub struct Batch<const W: usize> {
     k: Lanes<W>,
     cmd: [Lanes<W>; 3],
     tau_prev: [Lanes<W>; 3],
+    /// 1 where this step's command was saturated.
+    saturated: Lanes<W>,
     point: PlantPoint<Lanes<W>>,
     shifts: Lanes<W>,
     fhat: [Lanes<W>; 2],
+    adapt: AdaptiveState<Lanes<W>>,
     m_fhat: [Lanes<W>; 2],
     failures: Lanes<W>,
     acc: Acc<Lanes<W>>,
@@ -228,21 +239,26 @@ impl<const W: usize> Batch<W> {
             n_steps: z,
             kp: [z; 3],
             kd: [z; 3],
+            limit: [z; 3],
             alpha: [z; 2],
             beta0: [z; 2],
             beta1: [z; 2],
             beta2: [z; 2],
             decay: z,
             rate_gain: z,
+            laws: [AdaptiveLaw::default(); W],
+            law: AdaptiveLaw::default(),
             m_decay: z,
             m_rate_gain: z,
             x: [z; 6],
             k: z,
             cmd: [z; 3],
             tau_prev: [z; 3],
+            saturated: z,
             point: sim_point,
             shifts: z,
             fhat: [z; 2],
+            adapt: AdaptiveState::default(),
             m_fhat: [z; 2],
             failures: z,
             acc: Acc::default(),
@@ -347,8 +363,28 @@ impl<const W: usize> Batch<W> {
                 set2(&mut self.fhat, c.filter.fhat.into());
                 &c.pd
             }
-            _ => unreachable!("lane_kernel_covers admits pd and compliance only"),
+            AnyController::Adaptive(a) => {
+                set(&mut self.decay, a.filter.decay);
+                set(&mut self.rate_gain, a.filter.rate_gain);
+                set2(&mut self.fhat, a.filter.fhat.into());
+                self.laws[i] = a.law;
+                self.law = AdaptiveLaw::from_fn(|j| self.laws[j]);
+                let (st, ls) = (&mut self.adapt, &a.state);
+                set2(&mut st.e_prev, ls.e_prev);
+                set(&mut st.started, ls.started);
+                set2(&mut st.int_d, ls.int_d);
+                set2(&mut st.int_p, ls.int_p);
+                set2(&mut st.int_v, ls.int_v);
+                for g in 0..3 {
+                    set2(&mut st.gains[g], ls.gains[g]);
+                }
+                &a.pd
+            }
+            AnyController::External(_) => unreachable!("lane_kernel_covers excludes external"),
         };
+        set3(&mut self.limit, cfg.actuator.torque_limit);
+        set(&mut self.saturated, if sim.saturated { 1.0 } else { 0.0 });
+        set(&mut self.acc.sat, sim.acc.sat);
         set3(&mut self.kp, pd.kp.into());
         set3(&mut self.kd, pd.kd.into());
         let x: [f64; 6] = sim.x.into();
@@ -406,7 +442,7 @@ impl<const W: usize> Batch<W> {
             t: a.t.lane(i),
             sum_df: v2(&a.sum_df),
             sum_ff: v2(&a.sum_ff),
-            sat: 0.0,
+            sat: a.sat.lane(i),
             blocked: 0.0,
         }
         .metrics(self.failures.lane(i) as u32, 0)
@@ -438,10 +474,18 @@ impl<const W: usize> Batch<W> {
         r.ctrl.tau = r.tau;
         r.ctrl.q_cmd = v3(&self.r_q_cmd);
         r.ctrl.tip_cmd = r.tip_cmd;
-        if self.kind == ControllerKind::Compliance {
-            r.ctrl.accommodation = v2(&self.r_xf);
-            r.ctrl.fhat = v2(&self.fhat);
-            r.ctrl.beta = v2(&self.r_beta);
+        match self.kind {
+            ControllerKind::Compliance => {
+                r.ctrl.accommodation = v2(&self.r_xf);
+                r.ctrl.fhat = v2(&self.fhat);
+                r.ctrl.beta = v2(&self.r_beta);
+            }
+            ControllerKind::Adaptive => {
+                r.ctrl.accommodation = v2(&self.r_xf);
+                r.ctrl.fhat = v2(&self.fhat);
+                r.ctrl.gains = self.adapt.gains.map(|g| v2(&g));
+            }
+            _ => {}
         }
         r
     }
@@ -554,6 +598,8 @@ impl<const W: usize> Batch<W> {
             let qd = [self.x[3], self.x[4], self.x[5]];
             self.point = PlantPoint::at_state(&self.arm, &self.soil, trig, &qd);
         }
+        let saturated = self.saturated.gt(c(0.0));
+        self.acc.sat = Real::select(saturated, self.acc.sat + self.dt, self.acc.sat);
         self.tau_prev = cmd;
         self.k += c(1.0);
         self.observe();
@@ -589,11 +635,12 @@ impl<const W: usize> Batch<W> {
             step: step.lane(i) as u64,
         });
         let trig = self.point.trig;
-        let (q_cmd, e, tip_cmd, xf) = match self.kind {
+        // The accommodation x_f of the compliance controllers (Eqs. 11, 13;
+        // the adaptive law), none for the PD.
+        let xf = match self.kind {
             ControllerKind::Compliance => {
                 let rate = filter_step(self.decay, self.rate_gain, &mut self.fhat, &force);
-                let mut xf = [c(0.0); 2];
-                for a in 0..2 {
+                std::array::from_fn(|a| {
                     let (x_f, beta) = accommodation(
                         self.alpha[a],
                         self.beta0[a],
@@ -602,29 +649,40 @@ impl<const W: usize> Batch<W> {
                         self.fhat[a],
                         rate[a],
                     );
-                    xf[a] = x_f;
                     self.r_beta[a] = beta;
-                }
-                let tip_cmd = [pos[0] - xf[0], pos[1] - xf[1]]; // Eq. 12
-                let (wx, wy) = sol.wrist();
-                let (sol_c, reach_c) =
-                    self.arm
-                        .ik_wrist(wx - xf[0], wy - xf[1], self.phi, self.elbow);
-                self.fail(!reach_c, |i| Error::Unreachable {
-                    t: t.lane(i),
-                    step: step.lane(i) as u64,
-                    x: tip_cmd[0].lane(i),
-                    y: tip_cmd[1].lane(i),
-                });
-                let (q_cmd, e) = command_errors(&sol_c, &q, &trig);
-                (q_cmd, e, tip_cmd, xf)
+                    x_f
+                })
             }
-            _ => {
-                let (q_cmd, e) = command_errors(&sol, &q, &trig);
-                (q_cmd, e, pos, [c(0.0); 2])
+            ControllerKind::Adaptive => {
+                filter_step(self.decay, self.rate_gain, &mut self.fhat, &force);
+                let tip = self.arm.tip(&Trig::of(&q));
+                let dev = [pos[0] - tip[0], pos[1] - tip[1]];
+                self.law.step(&mut self.adapt, &self.fhat, &dev)
             }
+            _ => [c(0.0); 2],
+        };
+        let (q_cmd, e, tip_cmd) = if self.kind == ControllerKind::Pd {
+            let (q_cmd, e) = command_errors(&sol, &q, &trig);
+            (q_cmd, e, pos)
+        } else {
+            // Position accommodation (Eq. 12): the PD tracks x_c = x_d − x_f.
+            let tip_cmd = [pos[0] - xf[0], pos[1] - xf[1]];
+            let (wx, wy) = sol.wrist();
+            let (sol_c, reach_c) = self
+                .arm
+                .ik_wrist(wx - xf[0], wy - xf[1], self.phi, self.elbow);
+            self.fail(!reach_c, |i| Error::Unreachable {
+                t: t.lane(i),
+                step: step.lane(i) as u64,
+                x: tip_cmd[0].lane(i),
+                y: tip_cmd[1].lane(i),
+            });
+            let (q_cmd, e) = command_errors(&sol_c, &q, &trig);
+            (q_cmd, e, tip_cmd)
         };
         let tau = pd_torque(&self.kp, &self.kd, &e, &qd_des, &qd);
+        let (tau, hit) = saturate(&self.limit, &tau);
+        self.saturated = Real::select(hit, c(1.0), c(0.0));
         let finite = tau[0].is_finite() & tau[1].is_finite() & tau[2].is_finite();
         self.fail(!finite, |i| Error::Diverged {
             t: t.lane(i),

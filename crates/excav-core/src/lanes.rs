@@ -94,6 +94,8 @@ pub trait Real:
     fn min(self, o: Self) -> Self;
     /// Per lane whether the value is finite.
     fn is_finite(self) -> Self::Mask;
+    /// |self| with the sign of `sign`, as [`f64::copysign`].
+    fn copysign(self, sign: Self) -> Self;
 }
 
 impl Mask for bool {
@@ -185,6 +187,10 @@ impl Real for f64 {
     #[inline(always)]
     fn is_finite(self) -> bool {
         f64::is_finite(self)
+    }
+    #[inline(always)]
+    fn copysign(self, sign: Self) -> Self {
+        f64::copysign(self, sign)
     }
 }
 
@@ -369,6 +375,10 @@ impl<const W: usize> Real for Lanes<W> {
     fn is_finite(self) -> LaneMask<W> {
         LaneMask(self.0.map(|v| word(v.is_finite())))
     }
+    #[inline(always)]
+    fn copysign(self, sign: Self) -> Self {
+        Lanes(std::array::from_fn(|i| self.0[i].copysign(sign.0[i])))
+    }
 }
 
 /// The instruction sets a lane kernel is compiled for.
@@ -512,6 +522,7 @@ mod tests {
                 same(a.sqrt(), x.sqrt());
                 same(a.max(b), x.max(y));
                 same(a.min(b), x.min(y));
+                same(a.copysign(b), x.copysign(y));
                 same(Real::select(a.lt(b), a, b), if x < y { x } else { y });
                 assert_eq!(a.le(b).lane(i), x <= y);
                 assert_eq!(a.gt(b).lane(i), x > y);

@@ -36,6 +36,7 @@ use super::compliance::ForceFilter;
 use super::pd::{Pd, PdParams};
 use super::{ControlInput, ControlOutput, Controller};
 use crate::error::Result;
+use crate::lanes::Real;
 use nalgebra::Vector2;
 
 /// Gains of the adaptive compliance controller.
@@ -104,77 +105,235 @@ impl Default for AdaptiveParams {
     }
 }
 
+/// The adaptation law's parameters per lane (an [`AdaptiveParams`] and the
+/// control period; `adapt` as 1 or 0).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct AdaptiveLaw<T> {
+    /// Target compliance C_d (x, y), m/N.
+    pub c_d: [T; 2],
+    /// Weights of e and ė in q.
+    pub w_p: T,
+    /// Weight of ė in q, s.
+    pub w_v: T,
+    /// Integral and proportional adaptation gains of d.
+    pub delta1: T,
+    /// Proportional adaptation gain of d.
+    pub delta2: T,
+    /// Integral adaptation gain of k_p.
+    pub a1: T,
+    /// Proportional adaptation gain of k_p.
+    pub a2: T,
+    /// Integral adaptation gain of k_v.
+    pub b1: T,
+    /// Proportional adaptation gain of k_v.
+    pub b2: T,
+    /// Initial d, m.
+    pub d0: T,
+    /// Initial k_p.
+    pub kp0: T,
+    /// Initial k_v, s.
+    pub kv0: T,
+    /// Leak rate σ of the integrals, 1/s.
+    pub leak: T,
+    /// Upper bound of k_p.
+    pub kp_max: T,
+    /// Upper bound of k_v, s.
+    pub kv_max: T,
+    /// Bound of |x_f|, m.
+    pub xf_max: T,
+    /// Force below which the error fades out, N.
+    pub f_min: T,
+    /// 1 to adapt, 0 to hold d0, k_p0, k_v0.
+    pub adapt: T,
+    /// Control period, s.
+    pub dt: T,
+}
+
+/// The adaptation law's state per lane.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct AdaptiveState<T> {
+    /// The error of the last step, m.
+    pub e_prev: [T; 2],
+    /// 1 once a step has run (ė is then a backward difference), else 0.
+    pub started: T,
+    /// The leaky integrals behind d, k_p and k_v.
+    pub int_d: [T; 2],
+    /// The integral behind k_p.
+    pub int_p: [T; 2],
+    /// The integral behind k_v.
+    pub int_v: [T; 2],
+    /// Current d (m), k_p (−), k_v (s) per axis.
+    pub gains: [[T; 2]; 3],
+}
+
+/// x clamped to [lo, hi] as [`f64::clamp`] does it, per lane.
+#[inline(always)]
+fn clamp<T: Real>(x: T, lo: T, hi: T) -> T {
+    let x = T::select(x.lt(lo), lo, x);
+    T::select(x.gt(hi), hi, x)
+}
+
+impl AdaptiveLaw<f64> {
+    /// The law of `p` at control period `dt` s.
+    pub fn new(p: &AdaptiveParams, dt: f64) -> Self {
+        AdaptiveLaw {
+            c_d: p.c_d,
+            w_p: p.w_p,
+            w_v: p.w_v,
+            delta1: p.delta1,
+            delta2: p.delta2,
+            a1: p.a1,
+            a2: p.a2,
+            b1: p.b1,
+            b2: p.b2,
+            d0: p.d0,
+            kp0: p.kp0,
+            kv0: p.kv0,
+            leak: p.leak,
+            kp_max: p.kp_max,
+            kv_max: p.kv_max,
+            xf_max: p.xf_max,
+            f_min: p.f_min,
+            adapt: if p.adapt { 1.0 } else { 0.0 },
+            dt,
+        }
+    }
+}
+
+impl<T: Real> AdaptiveState<T> {
+    /// The state before the first step: no error yet, the gains at their
+    /// initial values.
+    pub fn initial(law: &AdaptiveLaw<T>) -> Self {
+        let z = T::splat(0.0);
+        AdaptiveState {
+            e_prev: [z; 2],
+            started: z,
+            int_d: [z; 2],
+            int_p: [z; 2],
+            int_v: [z; 2],
+            gains: [[law.d0; 2], [law.kp0; 2], [law.kv0; 2]],
+        }
+    }
+}
+
+impl<T: Real> AdaptiveLaw<T> {
+    /// Lane i from the law `f(i)`.
+    pub fn from_fn(f: impl Fn(usize) -> AdaptiveLaw<f64>) -> Self {
+        let l = |g: &dyn Fn(&AdaptiveLaw<f64>) -> f64| T::from_fn(|i| g(&f(i)));
+        AdaptiveLaw {
+            c_d: [l(&|p| p.c_d[0]), l(&|p| p.c_d[1])],
+            w_p: l(&|p| p.w_p),
+            w_v: l(&|p| p.w_v),
+            delta1: l(&|p| p.delta1),
+            delta2: l(&|p| p.delta2),
+            a1: l(&|p| p.a1),
+            a2: l(&|p| p.a2),
+            b1: l(&|p| p.b1),
+            b2: l(&|p| p.b2),
+            d0: l(&|p| p.d0),
+            kp0: l(&|p| p.kp0),
+            kv0: l(&|p| p.kv0),
+            leak: l(&|p| p.leak),
+            kp_max: l(&|p| p.kp_max),
+            kv_max: l(&|p| p.kv_max),
+            xf_max: l(&|p| p.xf_max),
+            f_min: l(&|p| p.f_min),
+            adapt: l(&|p| p.adapt),
+            dt: l(&|p| p.dt),
+        }
+    }
+
+    /// One step of the law, per lane: from the filtered force `fhat` (N)
+    /// and the tip's deviation `dev` = x_d − x (m), updates the state and
+    /// returns the accommodation x_f (m) (the module docs' equations).
+    #[inline(always)]
+    pub fn step(&self, st: &mut AdaptiveState<T>, fhat: &[T; 2], dev: &[T; 2]) -> [T; 2] {
+        let one = T::splat(1.0);
+        let started = st.started.gt(T::splat(0.0));
+        let e: [T; 2] = std::array::from_fn(|i| {
+            let psi = (fhat[i].abs() / self.f_min).min(one);
+            (self.c_d[i] * fhat[i] - dev[i]) * psi
+        });
+        let ed: [T; 2] = std::array::from_fn(|i| {
+            T::select(started, (e[i] - st.e_prev[i]) / self.dt, T::splat(0.0))
+        });
+        st.started = one;
+        st.e_prev = e;
+        std::array::from_fn(|i| self.axis(st, i, e[i], ed[i]))
+    }
+
+    /// One adaptation step on axis `i` from error `e` (m) and its rate `ed`
+    /// (m/s); returns x_f.
+    #[inline(always)]
+    fn axis(&self, st: &mut AdaptiveState<T>, i: usize, e: T, ed: T) -> T {
+        let zero = T::splat(0.0);
+        let adapt = self.adapt.gt(zero);
+        let dt = self.dt;
+        let q = self.w_p * e + self.w_v * ed;
+        let keep = T::splat(1.0) - self.leak * dt;
+        let kp = clamp(
+            self.kp0 + self.a1 * st.int_p[i] + self.a2 * q * e,
+            zero,
+            self.kp_max,
+        );
+        let kv = clamp(
+            self.kv0 + self.b1 * st.int_v[i] + self.b2 * q * ed,
+            zero,
+            self.kv_max,
+        );
+        let d = self.d0 + self.delta1 * st.int_d[i] + self.delta2 * q;
+        let (d, kp, kv) = (
+            T::select(adapt, d, self.d0),
+            T::select(adapt, kp, self.kp0),
+            T::select(adapt, kv, self.kv0),
+        );
+        let raw = d + kp * e + kv * ed;
+        let xf = clamp(raw, -self.xf_max, self.xf_max);
+        // Conditional integration: no wind-up of d while x_f is clamped in
+        // the direction q pushes it.
+        let clamped = (raw.gt(self.xf_max) & q.gt(zero)) | (raw.lt(-self.xf_max) & q.lt(zero));
+        let grow_d = adapt & !clamped;
+        st.int_d[i] = T::select(grow_d, st.int_d[i] * keep + q * dt, st.int_d[i]);
+        st.int_p[i] = T::select(adapt, st.int_p[i] * keep + q * e * dt, st.int_p[i]);
+        st.int_v[i] = T::select(adapt, st.int_v[i] * keep + q * ed * dt, st.int_v[i]);
+        st.gains[0][i] = clamp(d, -self.xf_max, self.xf_max);
+        st.gains[1][i] = kp;
+        st.gains[2][i] = kv;
+        xf
+    }
+}
+
 /// The adaptive compliance controller around a joint PD.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Adaptive {
-    pd: Pd,
+    pub(crate) pd: Pd,
     p: AdaptiveParams,
-    dt: f64,
-    filter: ForceFilter,
-    e_prev: Vector2<f64>,
-    started: bool,
-    int_d: Vector2<f64>,
-    int_p: Vector2<f64>,
-    int_v: Vector2<f64>,
-    /// Current d, k_p, k_v per axis.
-    gains: [Vector2<f64>; 3],
+    pub(crate) law: AdaptiveLaw<f64>,
+    pub(crate) filter: ForceFilter,
+    pub(crate) state: AdaptiveState<f64>,
 }
 
 impl Adaptive {
     /// An adaptive controller at control period `dt` s; τ_f comes from the compliance gains.
     pub fn new(pd: &PdParams, p: &AdaptiveParams, tau_f: f64, dt: f64) -> Self {
-        let mut a = Adaptive {
+        let law = AdaptiveLaw::new(p, dt);
+        Adaptive {
             pd: Pd::new(pd),
             p: *p,
-            dt,
+            law,
             filter: ForceFilter::new(tau_f, dt),
-            e_prev: Vector2::zeros(),
-            started: false,
-            int_d: Vector2::zeros(),
-            int_p: Vector2::zeros(),
-            int_v: Vector2::zeros(),
-            gains: [Vector2::zeros(); 3],
-        };
-        a.reset();
-        a
+            state: AdaptiveState::initial(&law),
+        }
     }
 
     /// Current adapted (d, k_p, k_v) per axis (m, −, s).
     pub fn gains(&self) -> [Vector2<f64>; 3] {
-        self.gains
+        self.state.gains.map(Vector2::from)
     }
 
-    /// One adaptation step on axis `i` from error `e` (m) and its rate `ed` (m/s); returns x_f.
-    #[inline]
-    fn axis(&mut self, i: usize, e: f64, ed: f64) -> f64 {
-        let p = &self.p;
-        let dt = self.dt;
-        let q = p.w_p * e + p.w_v * ed;
-        let keep = 1.0 - p.leak * dt;
-        let (d, kp, kv) = if p.adapt {
-            let kp = (p.kp0 + p.a1 * self.int_p[i] + p.a2 * q * e).clamp(0.0, p.kp_max);
-            let kv = (p.kv0 + p.b1 * self.int_v[i] + p.b2 * q * ed).clamp(0.0, p.kv_max);
-            let d = p.d0 + p.delta1 * self.int_d[i] + p.delta2 * q;
-            (d, kp, kv)
-        } else {
-            (p.d0, p.kp0, p.kv0)
-        };
-        let raw = d + kp * e + kv * ed;
-        let xf = raw.clamp(-p.xf_max, p.xf_max);
-        if p.adapt {
-            // Conditional integration: no wind-up of d while x_f is clamped
-            // in the direction q pushes it.
-            let clamped = (raw > p.xf_max && q > 0.0) || (raw < -p.xf_max && q < 0.0);
-            if !clamped {
-                self.int_d[i] = self.int_d[i] * keep + q * dt;
-            }
-            self.int_p[i] = self.int_p[i] * keep + q * e * dt;
-            self.int_v[i] = self.int_v[i] * keep + q * ed * dt;
-        }
-        self.gains[0][i] = d.clamp(-p.xf_max, p.xf_max);
-        self.gains[1][i] = kp;
-        self.gains[2][i] = kv;
-        xf
+    /// The parameters.
+    pub fn params(&self) -> &AdaptiveParams {
+        &self.p
     }
 }
 
@@ -183,37 +342,18 @@ impl Controller for Adaptive {
         let d = inp.desired;
         let (fhat, _) = self.filter.update(&inp.force);
         let tip = inp.arm.tip(&inp.q);
-        let c_d = Vector2::from(self.p.c_d);
-        let psi = fhat.map(|f| (f.abs() / self.p.f_min).min(1.0));
-        let e = (c_d.component_mul(&fhat) - (d.tip - tip)).component_mul(&psi);
-        let ed = if self.started {
-            (e - self.e_prev) / self.dt
-        } else {
-            Vector2::zeros()
-        };
-        self.started = true;
-        self.e_prev = e;
-        let xf = Vector2::new(self.axis(0, e[0], ed[0]), self.axis(1, e[1], ed[1]));
-        self.pd.accommodated(inp, xf, out)?;
+        let dev = d.tip - tip;
+        let xf = self.law.step(&mut self.state, &fhat.into(), &dev.into());
+        self.pd.accommodated(inp, Vector2::from(xf), out)?;
         out.fhat = fhat;
         out.beta = Vector2::zeros();
-        out.gains = self.gains;
+        out.gains = self.gains();
         Ok(())
     }
 
     fn reset(&mut self) {
         self.filter.reset();
-        self.e_prev = Vector2::zeros();
-        self.started = false;
-        self.int_d = Vector2::zeros();
-        self.int_p = Vector2::zeros();
-        self.int_v = Vector2::zeros();
-        let p = &self.p;
-        self.gains = [
-            Vector2::repeat(p.d0),
-            Vector2::repeat(p.kp0),
-            Vector2::repeat(p.kv0),
-        ];
+        self.state = AdaptiveState::initial(&self.law);
     }
 
     fn tracks_desired_angles(&self) -> bool {
