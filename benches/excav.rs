@@ -304,7 +304,7 @@ fn batch_step(c: &mut Criterion) {
         }
     }
     let mut g = c.benchmark_group("batch_step");
-    for kind in [ControllerKind::Pd, ControllerKind::Compliance] {
+    for kind in CONTROLLERS {
         let mut sim = sims(kind, 1).remove(0);
         for _ in 0..WARM {
             sim.step().unwrap();

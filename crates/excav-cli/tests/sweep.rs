@@ -113,19 +113,15 @@ fn first_rows_of_seed_1_are_stable() {
 #[test]
 fn a_diverging_sample_is_recorded_and_the_sweep_goes_on() {
     let d = Tmp::new("diverge");
-    let text = String::from_utf8(sweep_csv(
-        &d,
-        "div.csv",
-        &[
-            "--samples",
-            "16",
-            "--controllers",
-            "pd",
-            "--vary",
-            "arm.gravity=choice(9.81,5e4)",
-        ],
-    ))
-    .unwrap();
+    const DIVERGING: [&str; 6] = [
+        "--samples",
+        "16",
+        "--controllers",
+        "pd",
+        "--vary",
+        "arm.gravity=choice(9.81,5e4)",
+    ];
+    let text = String::from_utf8(sweep_csv(&d, "div.csv", &DIVERGING)).unwrap();
     let rows: Vec<&str> = text.lines().skip(1).collect();
     let diverged = rows.iter().filter(|r| r.contains(",diverged,")).count();
     let ok = rows.iter().filter(|r| r.ends_with(",ok,")).count();
@@ -134,20 +130,8 @@ fn a_diverging_sample_is_recorded_and_the_sweep_goes_on() {
     // Diverging lanes retire without disturbing their neighbours: every
     // width writes the scalar loop's bytes (the errors' times and steps too).
     for lanes in ["1", "4", "16"] {
-        let other = sweep_csv(
-            &d,
-            &format!("div{lanes}.csv"),
-            &[
-                "--samples",
-                "16",
-                "--controllers",
-                "pd",
-                "--vary",
-                "arm.gravity=choice(9.81,5e4)",
-                "--lanes",
-                lanes,
-            ],
-        );
+        let args = [&DIVERGING[..], &["--lanes", lanes]].concat();
+        let other = sweep_csv(&d, &format!("div{lanes}.csv"), &args);
         assert!(other == text.as_bytes(), "--lanes {lanes}");
     }
     for r in rows.iter().filter(|r| r.contains(",diverged,")) {
@@ -156,20 +140,7 @@ fn a_diverging_sample_is_recorded_and_the_sweep_goes_on() {
         assert!(r.contains(",,,,,,,,,,,diverged,"), "{r}");
         assert!(r.contains("control step"), "{r}");
     }
-    let o = excav(&[
-        "sweep",
-        "--samples",
-        "16",
-        "--controllers",
-        "pd",
-        "--vary",
-        "arm.gravity=choice(9.81,5e4)",
-        "--quiet",
-        SHORT[0],
-        SHORT[1],
-        SHORT[2],
-        SHORT[3],
-    ]);
+    let o = excav(&[&["sweep", "--quiet"][..], &DIVERGING, &SHORT].concat());
     let out = String::from_utf8(o.stdout).unwrap();
     assert!(
         out.contains(&format!("failed runs: {diverged} diverged")),
