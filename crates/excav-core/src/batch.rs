@@ -29,7 +29,7 @@ use crate::sim::{
     DIVERGED_JOINT_RATE, HeldTorque, Metrics, MetricsAcc, PlantPoint, Simulator, StepRecord,
     TRIG_REFRESH, mass_change_impact, plant_substep,
 };
-use crate::soil::{FlatSoil, Setpoint};
+use crate::soil::{FlatSoil, Setpoint, fails};
 use nalgebra::{Vector2, Vector3};
 
 /// Whether the lane kernel covers this simulator (otherwise it runs on the
@@ -122,22 +122,6 @@ impl<J: Jobs> LaneKernel for Kernel<'_, J> {
     }
 }
 
-/// The metric sums of [`MetricsAcc`], per lane.
-#[derive(Debug, Clone, Copy, Default)]
-struct Acc<T> {
-    max_e: T,
-    sum_e2: T,
-    n_e: T,
-    final_x: T,
-    peak: [T; 2],
-    max_xf: [T; 2],
-    work: T,
-    sat: T,
-    t: T,
-    sum_df: [T; 2],
-    sum_ff: [T; 2],
-}
-
 /// W digs in lockstep: per-lane parameters and state, structure of arrays.
 pub struct Batch<const W: usize> {
     kind: ControllerKind,
@@ -193,7 +177,7 @@ pub struct Batch<const W: usize> {
     adapt: AdaptiveState<Lanes<W>>,
     m_fhat: [Lanes<W>; 2],
     failures: Lanes<W>,
-    acc: Acc<Lanes<W>>,
+    acc: MetricsAcc<Lanes<W>>,
     // The record of the current step.
     r_tip_des: [Lanes<W>; 2],
     r_tip_cmd: [Lanes<W>; 2],
@@ -261,7 +245,7 @@ impl<const W: usize> Batch<W> {
             adapt: AdaptiveState::default(),
             m_fhat: [z; 2],
             failures: z,
-            acc: Acc::default(),
+            acc: MetricsAcc::default(),
             r_tip_des: [z; 2],
             r_tip_cmd: [z; 2],
             r_q_cmd: [z; 3],
@@ -384,7 +368,6 @@ impl<const W: usize> Batch<W> {
         };
         set3(&mut self.limit, cfg.actuator.torque_limit);
         set(&mut self.saturated, if sim.saturated { 1.0 } else { 0.0 });
-        set(&mut self.acc.sat, sim.acc.sat);
         set3(&mut self.kp, pd.kp.into());
         set3(&mut self.kd, pd.kd.into());
         let x: [f64; 6] = sim.x.into();
@@ -395,18 +378,7 @@ impl<const W: usize> Batch<W> {
         set3(&mut self.cmd, sim.rec.ctrl.tau.into());
         set3(&mut self.tau_prev, sim.tau_prev.into());
         set(&mut self.shifts, f64::from(sim.trig_shifts));
-        let a = &sim.acc;
-        let acc = &mut self.acc;
-        set(&mut acc.max_e, a.max_e);
-        set(&mut acc.sum_e2, a.sum_e2);
-        set(&mut acc.n_e, a.n_e as f64);
-        set(&mut acc.final_x, a.final_x);
-        set2(&mut acc.peak, a.peak.into());
-        set2(&mut acc.max_xf, a.max_xf.into());
-        set(&mut acc.work, a.work);
-        set(&mut acc.t, a.t);
-        set2(&mut acc.sum_df, a.sum_df.into());
-        set2(&mut acc.sum_ff, a.sum_ff.into());
+        self.acc.set_lane(i, &sim.acc);
         let r = &sim.rec;
         set2(&mut self.r_tip_des, r.tip_des.into());
         set2(&mut self.r_tip_cmd, r.tip_cmd.into());
@@ -429,23 +401,7 @@ impl<const W: usize> Batch<W> {
 
     /// The metrics of lane `i` so far.
     pub fn metrics(&self, i: usize) -> Metrics {
-        let a = &self.acc;
-        let v2 = |x: &[Lanes<W>; 2]| Vector2::new(x[0].lane(i), x[1].lane(i));
-        MetricsAcc {
-            max_e: a.max_e.lane(i),
-            sum_e2: a.sum_e2.lane(i),
-            n_e: a.n_e.lane(i) as u64,
-            final_x: a.final_x.lane(i),
-            peak: v2(&a.peak),
-            max_xf: v2(&a.max_xf),
-            work: a.work.lane(i),
-            t: a.t.lane(i),
-            sum_df: v2(&a.sum_df),
-            sum_ff: v2(&a.sum_ff),
-            sat: a.sat.lane(i),
-            blocked: 0.0,
-        }
-        .metrics(self.failures.lane(i) as u32, 0)
+        self.acc.lane(i).metrics(self.failures.lane(i) as u32, 0)
     }
 
     /// The record of lane `i`'s current step (as [`Simulator::record`]).
@@ -566,8 +522,10 @@ impl<const W: usize> Batch<W> {
             let enter = !inside & below;
             let leave = inside & !below;
             let depth = (soil.ground_y - tip[1]).max(c(0.0));
-            let s_dist = self.s_slope * depth + self.s_offset; // Eq. 6
-            let fail = inside & below & self.moving.gt(c(0.0)) & (soil.env[0] - tip[0]).gt(s_dist); // Eq. 5
+            let fail = inside
+                & below
+                & self.moving.gt(c(0.0))
+                & fails(soil.env[0], tip[0], depth, self.s_slope, self.s_offset);
             let reset = enter | fail;
             soil.env = [0, 1].map(|a| Real::select(reset, tip[a], soil.env[a]));
             soil.in_soil = Real::select(enter, c(1.0), Real::select(leave, c(0.0), soil.in_soil));
@@ -691,21 +649,9 @@ impl<const W: usize> Batch<W> {
         let tip = self.point.tip;
         let depth_err = tip[1] - pos[1];
         filter_step(self.m_decay, self.m_rate_gain, &mut self.m_fhat, &force);
-        let fhat = self.m_fhat;
-        let a = &mut self.acc;
         let in_path = t.le(self.path_end);
-        a.max_e = Real::select(in_path, a.max_e.max(depth_err.abs()), a.max_e);
-        a.sum_e2 = Real::select(in_path, a.sum_e2 + depth_err * depth_err, a.sum_e2);
-        a.n_e = Real::select(in_path, a.n_e + c(1.0), a.n_e);
-        for k in 0..2 {
-            let dev = pos[k] - tip[k];
-            a.sum_df[k] = Real::select(in_path, a.sum_df[k] + dev * fhat[k], a.sum_df[k]);
-            a.sum_ff[k] = Real::select(in_path, a.sum_ff[k] + fhat[k] * fhat[k], a.sum_ff[k]);
-            a.peak[k] = a.peak[k].max(force[k].abs());
-            a.max_xf[k] = a.max_xf[k].max(xf[k].abs());
-        }
-        a.final_x = (tip[0] - pos[0]).abs();
-        a.t = t;
+        self.acc
+            .observe(t, in_path, &pos, &tip, &self.m_fhat, &force, &xf);
         self.cmd = tau;
         self.r_tip_des = pos;
         self.r_tip_cmd = tip_cmd;

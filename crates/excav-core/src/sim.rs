@@ -203,20 +203,93 @@ impl Metrics {
 }
 
 #[derive(Debug, Clone, Copy, Default)]
-pub(crate) struct MetricsAcc {
-    pub(crate) max_e: f64,
-    pub(crate) sum_e2: f64,
-    pub(crate) n_e: u64,
-    pub(crate) final_x: f64,
-    pub(crate) peak: Vector2<f64>,
-    pub(crate) max_xf: Vector2<f64>,
-    pub(crate) work: f64,
-    pub(crate) t: f64,
+pub(crate) struct MetricsAcc<T = f64> {
+    pub(crate) max_e: T,
+    pub(crate) sum_e2: T,
+    /// Steps of the path phase (an integer in an f64).
+    pub(crate) n_e: T,
+    pub(crate) final_x: T,
+    pub(crate) peak: [T; 2],
+    pub(crate) max_xf: [T; 2],
+    pub(crate) work: T,
+    pub(crate) t: T,
     /// Σ Δ·F̂ and Σ F̂² per axis over the path phase.
-    pub(crate) sum_df: Vector2<f64>,
-    pub(crate) sum_ff: Vector2<f64>,
-    pub(crate) sat: f64,
-    pub(crate) blocked: f64,
+    pub(crate) sum_df: [T; 2],
+    pub(crate) sum_ff: [T; 2],
+    pub(crate) sat: T,
+    pub(crate) blocked: T,
+}
+
+impl<T: Real> MetricsAcc<T> {
+    /// The sums after observing a step at time `t` (s; `in_path`: within
+    /// the path phase): desired tip `pos` and tip `tip` (m), filtered force
+    /// `fhat` and force `force` (N), accommodation `xf` (m), per lane.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn observe(
+        &mut self,
+        t: T,
+        in_path: T::Mask,
+        pos: &[T; 2],
+        tip: &[T; 2],
+        fhat: &[T; 2],
+        force: &[T; 2],
+        xf: &[T; 2],
+    ) {
+        let a = self;
+        let depth_err = tip[1] - pos[1];
+        a.max_e = T::select(in_path, a.max_e.max(depth_err.abs()), a.max_e);
+        a.sum_e2 = T::select(in_path, a.sum_e2 + depth_err * depth_err, a.sum_e2);
+        a.n_e = T::select(in_path, a.n_e + T::splat(1.0), a.n_e);
+        for k in 0..2 {
+            let dev = pos[k] - tip[k];
+            a.sum_df[k] = T::select(in_path, a.sum_df[k] + dev * fhat[k], a.sum_df[k]);
+            a.sum_ff[k] = T::select(in_path, a.sum_ff[k] + fhat[k] * fhat[k], a.sum_ff[k]);
+            a.peak[k] = a.peak[k].max(force[k].abs());
+            a.max_xf[k] = a.max_xf[k].max(xf[k].abs());
+        }
+        a.final_x = (tip[0] - pos[0]).abs();
+        a.t = t;
+    }
+
+    /// Lane `i`'s sums.
+    pub(crate) fn lane(&self, i: usize) -> MetricsAcc {
+        let v2 = |x: &[T; 2]| [x[0].lane(i), x[1].lane(i)];
+        MetricsAcc {
+            max_e: self.max_e.lane(i),
+            sum_e2: self.sum_e2.lane(i),
+            n_e: self.n_e.lane(i),
+            final_x: self.final_x.lane(i),
+            peak: v2(&self.peak),
+            max_xf: v2(&self.max_xf),
+            work: self.work.lane(i),
+            t: self.t.lane(i),
+            sum_df: v2(&self.sum_df),
+            sum_ff: v2(&self.sum_ff),
+            sat: self.sat.lane(i),
+            blocked: self.blocked.lane(i),
+        }
+    }
+
+    /// Sets lane `i` to the sums `a`.
+    pub(crate) fn set_lane(&mut self, i: usize, a: &MetricsAcc) {
+        let set2 = |x: &mut [T; 2], v: [f64; 2]| {
+            x[0].set_lane(i, v[0]);
+            x[1].set_lane(i, v[1]);
+        };
+        self.max_e.set_lane(i, a.max_e);
+        self.sum_e2.set_lane(i, a.sum_e2);
+        self.n_e.set_lane(i, a.n_e);
+        self.final_x.set_lane(i, a.final_x);
+        set2(&mut self.peak, a.peak);
+        set2(&mut self.max_xf, a.max_xf);
+        self.work.set_lane(i, a.work);
+        self.t.set_lane(i, a.t);
+        set2(&mut self.sum_df, a.sum_df);
+        set2(&mut self.sum_ff, a.sum_ff);
+        self.sat.set_lane(i, a.sat);
+        self.blocked.set_lane(i, a.blocked);
+    }
 }
 
 impl MetricsAcc {
@@ -226,8 +299,8 @@ impl MetricsAcc {
         let a = self;
         Metrics {
             max_depth_err: a.max_e,
-            rms_depth_err: if a.n_e > 0 {
-                (a.sum_e2 / a.n_e as f64).sqrt()
+            rms_depth_err: if a.n_e > 0.0 {
+                (a.sum_e2 / a.n_e).sqrt()
             } else {
                 0.0
             },
@@ -872,21 +945,16 @@ impl Simulator {
         r.in_soil = self.soil.in_soil();
         r.failures = self.soil.failures();
         let (fhat, _) = self.metric_filter.update(&force);
-        let a = &mut self.acc;
-        if t <= self.cfg.path_duration + 1e-9 * self.cfg.dt {
-            a.max_e = a.max_e.max(depth_err.abs());
-            a.sum_e2 += depth_err * depth_err;
-            a.n_e += 1;
-            let dev = p.pos - tip;
-            a.sum_df += dev.component_mul(&fhat);
-            a.sum_ff += fhat.component_mul(&fhat);
-        }
-        a.final_x = (tip[0] - p.pos[0]).abs();
-        a.peak[0] = a.peak[0].max(force[0].abs());
-        a.peak[1] = a.peak[1].max(force[1].abs());
-        a.max_xf[0] = a.max_xf[0].max(r.ctrl.accommodation[0].abs());
-        a.max_xf[1] = a.max_xf[1].max(r.ctrl.accommodation[1].abs());
-        a.t = t;
+        let in_path = t <= self.cfg.path_duration + 1e-9 * self.cfg.dt;
+        self.acc.observe(
+            t,
+            in_path,
+            &p.pos.into(),
+            &tip.into(),
+            &fhat.into(),
+            &force.into(),
+            &r.ctrl.accommodation.into(),
+        );
         Ok(())
     }
 

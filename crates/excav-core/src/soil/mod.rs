@@ -177,6 +177,16 @@ pub fn ratchet<T: Real>(
     f
 }
 
+/// Whether the soil fails along a new rupture surface after a substep, per
+/// lane: the set point ρ_env,x lies more than S_dist = slope·h + offset
+/// (Eq. 6; h the tip's depth `depth`, m) ahead of the tip x `tip_x` in the
+/// digging direction (Eq. 5).
+#[inline(always)]
+pub fn fails<T: Real>(env_x: T, tip_x: T, depth: T, slope: T, offset: T) -> T::Mask {
+    let s_dist = slope * depth + offset; // Eq. 6
+    (env_x - tip_x).gt(s_dist) // Eq. 5
+}
+
 /// What the plant reads of a soil inside the RK4 stages, per lane: the
 /// ratcheted B+K force and the carried mass (see [`SoilModel`]).
 pub trait SoilForce<T: Real> {
@@ -622,8 +632,10 @@ impl SoilModel for RatchetSoil {
                 return SoilEvent::None;
             }
         }
-        let s_dist = l.s_dist_slope * self.depth(tip) + l.s_dist_offset; // Eq. 6
-        if self.params.setpoint == Setpoint::Moving && self.env[0] - tip[0] > s_dist {
+        let (slope, offset) = (l.s_dist_slope, l.s_dist_offset);
+        if self.params.setpoint == Setpoint::Moving
+            && fails(self.env[0], tip[0], self.depth(tip), slope, offset)
+        {
             // Eq. 5 along the cut
             self.env = *tip;
             self.failures += 1;
