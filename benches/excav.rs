@@ -8,7 +8,7 @@
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use excav::sim::{State, plant_rk4_step};
 use excav::sweep::{SweepSpec, default_vary};
-use excav::{Arm, ControllerKind, RatchetSoil, Rk4, Scenario, SoilParams};
+use excav::{Arm, ControllerKind, RatchetSoil, Scenario, SoilParams};
 use nalgebra::{Vector2, Vector3};
 use std::hint::black_box;
 use std::sync::atomic::AtomicBool;
@@ -56,11 +56,10 @@ fn rk4_step(c: &mut Criterion) {
     let mut x0 = State::zeros();
     x0.fixed_rows_mut::<3>(0).copy_from(&q);
     x0.fixed_rows_mut::<3>(3).copy_from(&qd);
-    let mut rk4 = Rk4::new();
     c.bench_function("rk4/arm_with_soil", |b| {
         b.iter(|| {
             let mut x = x0;
-            plant_rk4_step(&arm, &soil, &tau, &mut rk4, &mut x, 1e-3);
+            plant_rk4_step(&arm, &soil, &tau, &mut x, 1e-3);
             black_box(x)
         })
     });

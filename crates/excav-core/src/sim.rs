@@ -27,7 +27,7 @@ use crate::control::{
     AnyController, ControlInput, ControlOutput, Controller, Desired, ForceFilter, LevelTrench,
 };
 use crate::error::{Error, Result};
-use crate::integrate::{Derivative, Rk4, rk4_amplification, rk4_finish};
+use crate::integrate::{Derivative, rk4_amplification, rk4_finish};
 use crate::lanes::{Mask, Real};
 use crate::sensor::{Sensor, SensorParams};
 use crate::soil::{RatchetSoil, SoilEvent, SoilForce, SoilModel};
@@ -546,11 +546,9 @@ pub fn plant_rk4_step<S: SoilModel>(
     arm: &Arm,
     soil: &S,
     tau: &Vector3<f64>,
-    rk4: &mut Rk4<6>,
     x: &mut State,
     h: f64,
 ) {
-    let _ = rk4;
     let mut xa: [f64; 6] = (*x).into();
     let q = [xa[0], xa[1], xa[2]];
     let qd = [xa[3], xa[4], xa[5]];
