@@ -7,7 +7,7 @@ absolutely; each sample runs both controllers on the same soil. Prints the
 summary (mean, std, p5, p50, p95 per controller; paired wins), writes the
 per-sample CSV (the bytes of ``excav sweep --csv``) and saves plots as PNG.
 
-    pip install "excav[plot]"
+    pip install "$(echo dist/excav-*.whl)[plot]"        # the built wheel, with numpy and matplotlib
     python examples/monte_carlo.py                       # 1,000 full 70 s digs, all cores
     python examples/monte_carlo.py --samples 100 --short # a quick look
     python examples/monte_carlo.py --processes 4         # on a process pool
@@ -81,7 +81,7 @@ def main() -> None:
 
         matplotlib.use("Agg")
     except ImportError:
-        print("\nmatplotlib is not installed: no plots (pip install \"excav[plot]\")")
+        print("\nmatplotlib is not installed: no plots (pip install matplotlib numpy)")
         return
     excav.plot.sweep_figure(res).savefig(a.out / "sweep.png", dpi=120)
     # The paper's figures for one dig on the median soil of the baseline.

@@ -6,8 +6,8 @@
 //! substeps per 1 ms give the trajectory of one out of soil (RK4 is converged
 //! there: agreement to rounding) and the same SPEC metrics in soil (where the
 //! trajectories agree to ~1 mm only: along a level dig v_y ≈ 0 with the spring
-//! loaded, so the stage-level ratchet of SPEC.md switches between stages — the
-//! numerical creep SPEC.md "Numerics" notes); and
+//! loaded, so the stage-level ratchet of docs/conventions.md switches between stages — the
+//! numerical creep docs/conventions.md "Numerics" notes); and
 //! the 2 ms control period is refused because the soil's y mode, computed here
 //! from M, J and Table 3, leaves RK4's stability region (|R(λh)| > 1), while
 //! `sim.substeps = auto` picks the 2 substeps that make it stable; the
@@ -186,10 +186,10 @@ fn two_substeps_give_the_one_substep_trajectory_out_of_soil() {
 
 #[test]
 fn two_substeps_give_the_one_substep_metrics_in_soil() {
-    // The paper's digs, 70 s each: the metrics SPEC.md quotes agree at the
+    // The paper's digs, 70 s each: the metrics docs/conventions.md quotes agree at the
     // resolution it quotes them (depth errors to 0.1 cm, x shortfalls to
     // 1 cm), and the soil fails the same number of times. (The trajectories
-    // themselves agree only to ~1 mm: the ratchet creep of SPEC.md "Numerics".)
+    // themselves agree only to ~1 mm: the ratchet creep of docs/conventions.md "Numerics".)
     for base in [Scenario::paper_moving(), Scenario::paper_fixed()] {
         for controller in [ControllerKind::Pd, ControllerKind::Compliance] {
             let mut sc = base.clone();
@@ -254,7 +254,7 @@ fn coarse_control_period_is_refused_and_auto_substeps_fix_it() {
         let lam = j * minv * j.transpose();
         let m_eff_y = 1.0 / lam[(1, 1)];
         if x == sc.path.start_x {
-            // SPEC.md "Numerics": ≈ 2.8 kg at the start pose (two figures).
+            // docs/conventions.md "Numerics": ≈ 2.8 kg at the start pose (two figures).
             assert!((m_eff_y - 2.8).abs() < 0.05, "m_eff,y = {m_eff_y} kg");
         }
         let (b, k) = (soil.b_eff()[1], soil.k_eff()[1]);
@@ -298,7 +298,7 @@ fn coarse_control_period_is_refused_and_auto_substeps_fix_it() {
 #[test]
 fn refusal_is_warranted_the_unchecked_loop_diverges_at_5ms() {
     // Assemble the loop by hand, past the build-time check, at dt = 5 ms
-    // (SPEC.md: "at 5 ms it diverges").
+    // (docs/conventions.md: "at 5 ms it diverges").
     let sc = Scenario::paper_moving();
     let built = sc.build().unwrap();
     let arm = *built.arm();

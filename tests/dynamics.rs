@@ -171,7 +171,7 @@ fn max_abs3(m: &Matrix3<f64>) -> f64 {
 
 #[test]
 fn spec_check_values_at_zero() {
-    // SPEC.md, printed to 6 decimals (rounding ≤ 5e-7).
+    // docs/conventions.md, printed to 6 decimals (rounding ≤ 5e-7).
     let expect_m = Matrix3::new(
         10.29, 3.823333, 0.106667, 3.823333, 1.773333, 0.056667, 0.106667, 0.056667, 0.006667,
     );

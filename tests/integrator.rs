@@ -163,7 +163,7 @@ fn amplification_stability_limits() {
     assert!(rk4_amplification(0.0, y_lim + 1e-6) > 1.0);
     assert!(rk4_amplification(0.0, -y_lim - 1e-6) > 1.0);
     // Inside: the origin is neutral, small negative z strictly stable; the
-    // stiff soil mode of SPEC.md (B/m_eff ≈ 1400 1/s) at 1 ms and 2 ms.
+    // stiff soil mode of docs/conventions.md (B/m_eff ≈ 1400 1/s) at 1 ms and 2 ms.
     assert!((rk4_amplification(0.0, 0.0) - 1.0).abs() < 1e-15);
     assert!(rk4_amplification(-0.1, 0.0) < 1.0);
     assert!(rk4_amplification(-1.4, 0.0) < 1.0);

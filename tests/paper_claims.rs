@@ -1,4 +1,4 @@
-//! The paper's claims as regression tests with tolerances (SPEC.md, the
+//! The paper's claims as regression tests with tolerances (docs/conventions.md, the
 //! paper's Figs. 9–18): each bound is the paper's statement or the issue's
 //! bar, not a copy of our own output.
 

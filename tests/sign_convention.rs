@@ -1,4 +1,4 @@
-//! The sign-convention resolution of SPEC.md, proved: with F_c the force the
+//! The sign-convention resolution of docs/conventions.md, proved: with F_c the force the
 //! bucket exerts on the soil, the paper's printed y-conditions ("if ẏ > 0 and
 //! F_y > 0 then F_y = 0; if ẏ < 0 and F_y < 0 then F_y = 0") would let the
 //! soil push the bucket along its motion (positive work: an active soil) and

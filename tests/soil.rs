@@ -488,7 +488,7 @@ fn zelenin_p(c: f64, l: f64, alpha_deg: f64, s_cm: f64, nu_mu: f64, h_m: f64) ->
 
 #[test]
 fn zelenin_spec_value_and_closed_form() {
-    // SPEC.md: C = 1, 0.1 m bucket, 15 cm: P ≈ 660 N (two figures: ±5 N).
+    // docs/conventions.md: C = 1, 0.1 m bucket, 15 cm: P ≈ 660 N (two figures: ±5 N).
     let z = Zelenin {
         blows: 1.0,
         width_m: 0.1,
@@ -496,7 +496,7 @@ fn zelenin_spec_value_and_closed_form() {
     };
     let p = z.cutting_force(0.15);
     assert!((p - 660.0).abs() < 5.0, "P = {p} N");
-    // Table 3's K_x = 1200 N/m gives only ≈ 75 N at S_dist(15 cm) (SPEC.md).
+    // Table 3's K_x = 1200 N/m gives only ≈ 75 N at S_dist(15 cm) (docs/conventions.md).
     let table = SoilParams::paper_moving().k_eff()[0] * s_dist(0.15);
     assert!(
         (table - 75.0).abs() < 1.0,

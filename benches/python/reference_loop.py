@@ -1,12 +1,12 @@
 #!/usr/bin/env python3
-"""Independent plain-NumPy reference of the excav closed loop (SPEC.md conventions).
+"""Independent plain-NumPy reference of the excav closed loop (docs/conventions.md conventions).
 
-Written from SPEC.md and the paper (Richardson-Little & Damaren 2008) only, to
+Written from docs/conventions.md and the paper (Richardson-Little & Damaren 2008) only, to
 cross-check the Rust implementation.  Written for clarity, not speed: every
 control step is a handful of small NumPy operations (it doubles as a speed
 baseline for "plain per-step NumPy").
 
-What is simulated (SPEC.md section in brackets):
+What is simulated (docs/conventions.md section in brackets):
 
 * Arm [Conventions]: planar 3-link arm, uniform rods (link masses 2, 2, 0.5 kg;
   lengths 1, 1, 0.2 m), point masses 0.75 kg at joint 2 (end of link 1) and

@@ -4,15 +4,17 @@ Every `foxglove.*` message is validated against Foxglove's published JSON
 schemas (from ../shared/foxglove-schemas, `$ref`s among those files resolved),
 every other message against the schema stored in the file itself; the flat
 channels must equal the CSV written by the same run, at the log time of the
-row. A run that fails must leave neither the MCAP nor its temporary.
+row. A run that fails must leave neither the MCAP nor its temporary. The CLI
+and Python (`Run.write_mcap`, from the wheel under test) write the same log.
 
 Needs the release (or debug) binary: `cargo build --release -p excav-cli`
-(tests/all.sh does). The excav Python package is not used here.
+(tests/all.sh does).
 """
 
 from __future__ import annotations
 
 import csv
+import datetime
 import json
 import os
 import subprocess
@@ -248,3 +250,77 @@ def test_bad_mcap_every_is_a_usage_error(tmp_path: Path) -> None:
     p = _run("--mcap", str(tmp_path / "x.mcap"), "--mcap-every", "0", check=False)
     assert p.returncode == 2 and "--mcap-every" in p.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+def _messages(path: Path) -> tuple[list[tuple], dict[str, dict[str, str]]]:
+    """Every message as (topic, schema, sequence, log_time, publish_time, data
+    bytes), in file order, and the metadata records by name."""
+    with open(path, "rb") as f:
+        r = make_reader(f)
+        msgs = [
+            (c.topic, s.name if s else None, m.sequence, m.log_time, m.publish_time, bytes(m.data))
+            for s, c, m in r.iter_messages(log_time_order=False)
+        ]
+        f.seek(0)
+        meta = {m.name: dict(m.metadata) for m in make_reader(f).iter_metadata()}
+    return msgs, meta
+
+
+BUILTINS = ["paper-moving", "paper-fixed", "layered-rock", "two-pass"]
+
+
+@pytest.mark.parametrize("name", BUILTINS)
+def test_cli_and_python_logs_are_the_same(name: str, tmp_path: Path) -> None:
+    """`excav run --mcap` and Python's `Run.write_mcap` log the same dig with
+    the same messages, byte for byte, and the same metadata but the command
+    line (which names the tool that wrote it). The two-pass dig's scene holds
+    the carved surface (the CLI's recorder once dropped it)."""
+    import excav  # the wheel under test
+
+    every, start = 50, "2026-12-18T09:00:00Z"
+    cli, py = tmp_path / "cli.mcap", tmp_path / "py.mcap"
+    _run("--scenario", name, "--controller", "pd", "--mcap", str(cli), "--mcap-every", str(every),
+         "--mcap-start", start)
+    run = excav.simulate(excav.Scenario.builtin(name), controller="pd", every=every)
+    run.write_mcap(py, every=every, start=start)
+    (m_cli, meta_cli), (m_py, meta_py) = _messages(cli), _messages(py)
+    assert len(m_cli) == len(m_py) > 0
+    for a, b in zip(m_cli, m_py):
+        assert a == b, f"{a[:5]} != {b[:5]}"
+    assert meta_cli["excav"].pop("command") != meta_py["excav"].pop("command")
+    assert meta_cli == meta_py
+    # The start time: t = 0 is logged at 2026-12-18T09:00:00Z (Python's calendar).
+    t0 = int(datetime.datetime(2026, 12, 18, 9, tzinfo=datetime.timezone.utc).timestamp()) * 10**9
+    assert m_cli[0][3] == t0 and meta_cli["excav"]["mcap_start_ns"] == str(t0)
+    scene = [json.loads(m[5]) for m in m_cli if m[0] == "/scene"]
+    assert scene[0]["entities"][0]["timestamp"] == {"sec": t0 // 10**9, "nsec": 0}
+    carved = [e for s in scene for e in s["entities"] if e["id"] == "carved_surface"]
+    if name == "two-pass":
+        # Drawn once the first pass has carved; later it lies deeper than at first.
+        assert carved, "no carved surface in the two-pass scene"
+        lowest = [min(p["z"] for p in e["lines"][0]["points"]) for e in carved]
+        assert lowest[-1] < lowest[0] - 0.05, (lowest[0], lowest[-1])
+    else:
+        assert not carved
+
+
+@pytest.mark.parametrize("bad", ["yesterday", "1969-12-31T23:59:59Z", "-1", "2023-02-29T00:00:00Z"])
+def test_bad_mcap_start_is_a_usage_error(bad: str, tmp_path: Path) -> None:
+    p = _run("--mcap", str(tmp_path / "x.mcap"), "--mcap-start", bad, check=False)
+    assert p.returncode == 2 and "--mcap-start" in p.stderr and "Unix seconds" in p.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_python_start_accepts_numbers_and_refuses_other_types(tmp_path: Path) -> None:
+    import excav
+
+    run = excav.simulate(excav.Scenario.builtin("paper-moving"), controller="pd", every=1000)
+    run.write_mcap(tmp_path / "a.mcap", every=1000, start=1765000000)
+    run.write_mcap(tmp_path / "b.mcap", every=1000, start=1765000000.5)
+    (ma, _), (mb, _) = _messages(tmp_path / "a.mcap"), _messages(tmp_path / "b.mcap")
+    assert ma[0][3] == 1765000000 * 10**9 and mb[0][3] == 1765000000 * 10**9 + 500_000_000
+    for bad, err in [(True, TypeError), ([1], TypeError), (-1.0, excav.ParameterError),
+                     (float("nan"), excav.ParameterError), ("1970-13-01T00:00:00Z", excav.ParameterError)]:
+        with pytest.raises(err, match="start"):
+            run.write_mcap(tmp_path / "c.mcap", start=bad)
+    assert not (tmp_path / "c.mcap").exists()

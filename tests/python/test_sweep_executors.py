@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import multiprocessing
+import os
 from pathlib import Path
 
 import pytest
@@ -190,3 +191,33 @@ def test_dask_worker_processes_equal_local(short_sc, local, tmp_path, distribute
         with pytest.raises(excav.ParameterError, match="soil.k_x"):
             fut.result(timeout=TIMEOUT)
     _assert_same(res, local, tmp_path)
+
+
+# --------------------------------------------------------------------------- Ray
+
+@pytest.fixture(scope="module")
+def ray_local():
+    ray = pytest.importorskip("ray", reason="ray is not installed")
+    # A local Ray of 2 worker CPUs, quiet (no dashboard, no worker log relay).
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, configure_logging=False)
+    yield ray
+    ray.shutdown()
+
+
+def test_ray_executor_on_two_workers_equals_local(short_sc, local, tmp_path, ray_local):
+    from excav.executors import RayExecutor
+
+    ex = RayExecutor()
+    assert isinstance(ex, cf.Executor) and ex.max_workers == 2
+    res = excav.sweep(short_sc, vary=_vary(), samples=SAMPLES, seed=SEED, executor=ex, timeout=TIMEOUT)
+    _assert_same(res, local, tmp_path)
+    # The shards ran in Ray's worker processes, not in this one.
+    pids = ex.submit(os.getpid).result(timeout=TIMEOUT)
+    assert pids != os.getpid()
+    # A failing shard's exception crosses back with its type (it pickles).
+    fut = ex.submit(_run_shard, "soil.kx = 1\n", [], ["pd"], 2, 1, 0, 2)
+    with pytest.raises(excav.ParameterError, match="soil.k_x"):
+        fut.result(timeout=TIMEOUT)
+    ex.shutdown()
+    with pytest.raises(RuntimeError, match="shutdown"):
+        ex.submit(os.getpid)

@@ -67,6 +67,8 @@ pub struct RunArgs {
     pub mcap: Option<PathBuf>,
     /// `--mcap-every N` (MCAP messages every N control steps), ≥ 1; default 10.
     pub mcap_every: u64,
+    /// `--mcap-start TIME`: the log time of simulated t = 0 (unparsed); default `epoch`.
+    pub mcap_start: String,
 }
 
 /// Top-level help.
@@ -105,12 +107,15 @@ Options:
   --mcap PATH            write an MCAP log for Foxglove: joints, tip, soil, controller
                          (flat JSON, e.g. /tip.depth_err), /tf frames and a /scene of the
                          arm, bucket, ground, desired path and set point; provenance as
-                         metadata; log time = simulated time
+                         metadata; log time = --mcap-start + simulated time
   --mcap-every N         MCAP messages every N control steps  [default: 10, i.e. 100 Hz
                          at sim.dt = 1 ms]
+  --mcap-start TIME      the log time of t = 0: epoch, now, Unix seconds or a UTC time
+                         such as 2026-12-18T09:00:00Z  [default: epoch, 1970-01-01, so
+                         that a log's bytes depend on the run alone]
   -h, --help             show this help
 
-Metrics (SPEC.md): path-phase max and RMS depth error, final x error, peak |F_c| per
+Metrics (docs/conventions.md): path-phase max and RMS depth error, final x error, peak |F_c| per
 axis, soil failures, max accommodation, joint work, status.";
 
 /// `excav paper --help`.
@@ -127,7 +132,9 @@ Exits 1 if a claim is not met.
 
 Options:
   --csv-dir DIR     write each case's CSV (and .meta) as DIR/<scenario>-<controller>.csv
-  --every N         CSV row every N control steps  [default: 1]
+  --every N         CSV row every N control steps  [default: 10, i.e. 100 Hz at
+                    sim.dt = 1 ms: about 4 MB a case; --every 1 writes every step,
+                    about 38 MB a case]
   --set KEY=VALUE   override a parameter in every case (repeatable)
   -h, --help        show this help";
 
@@ -235,6 +242,7 @@ fn parse_run(rest: Vec<String>) -> Result<Command, Usage> {
     let mut every = None;
     let mut mcap = None;
     let mut mcap_every = 10;
+    let mut mcap_start = "epoch".to_owned();
     while let Some((flag, inline)) = t.next_item() {
         match flag.as_str() {
             "-h" | "--help" => return Ok(Command::Help(help)),
@@ -248,6 +256,7 @@ fn parse_run(rest: Vec<String>) -> Result<Command, Usage> {
             "--every" => every = Some(parse_u64_min1(&flag, &t.value(&flag, inline)?, help)?),
             "--mcap" => mcap = Some(PathBuf::from(t.value(&flag, inline)?)),
             "--mcap-every" => mcap_every = parse_u64_min1(&flag, &t.value(&flag, inline)?, help)?,
+            "--mcap-start" => mcap_start = t.value(&flag, inline)?,
             f if f.starts_with('-') => return Err(usage(format!("unknown option {f}"), help)),
             p => return Err(usage(format!("unexpected argument {p:?}"), help)),
         }
@@ -262,6 +271,7 @@ fn parse_run(rest: Vec<String>) -> Result<Command, Usage> {
         every,
         mcap,
         mcap_every,
+        mcap_start,
     }))
 }
 
@@ -274,7 +284,7 @@ fn parse_paper(rest: Vec<String>) -> Result<Command, Usage> {
     let mut a = PaperArgs {
         sets: vec![],
         csv_dir: None,
-        every: 1,
+        every: 10,
     };
     while let Some((flag, inline)) = t.next_item() {
         match flag.as_str() {

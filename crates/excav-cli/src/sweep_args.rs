@@ -40,7 +40,10 @@ Options:
   --by KEY               also summarise per drawn value of KEY (a varied key; best with
                          choice(...)), e.g. the depth error as a function of sensor noise
   --set KEY=VALUE        override a base-scenario parameter (repeatable)
-  -q, --quiet            no progress line (it is shown only when stderr is a terminal)
+  --progress             progress on stderr even when it is not a terminal: a line with
+                         the count, rate and ETA every 5 s (for batch logs); on a terminal
+                         the progress bar, which is the default there
+  -q, --quiet            no progress at all
   -h, --help             show this help";
 
 /// Arguments of `excav sweep`.
@@ -68,6 +71,8 @@ pub struct SweepArgs {
     pub csv: Option<PathBuf>,
     /// No progress line.
     pub quiet: bool,
+    /// `--progress`: progress lines also when stderr is not a terminal.
+    pub progress: bool,
     /// `--by KEY`: group the summary by this varied key's drawn value.
     pub by: Option<String>,
 }
@@ -107,12 +112,14 @@ pub fn parse(rest: Vec<String>) -> Result<Command, Usage> {
         range: None,
         csv: None,
         quiet: false,
+        progress: false,
         by: None,
     };
     while let Some((flag, inline)) = t.next_item() {
         match flag.as_str() {
             "-h" | "--help" => return Ok(Command::Help(help)),
             "-q" | "--quiet" => a.quiet = true,
+            "--progress" => a.progress = true,
             "--scenario" => a.scenario = t.value(&flag, inline)?,
             "--set" => {
                 let v = t.value(&flag, inline)?;

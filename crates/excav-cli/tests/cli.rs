@@ -17,7 +17,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-/// The SPEC's column order (SPEC.md "Names"); further columns may follow.
+/// The SPEC's column order (docs/conventions.md "Names"); further columns may follow.
 const SPEC_COLUMNS: [&str; 21] = [
     "t_s",
     "q1",
@@ -509,7 +509,7 @@ fn pd_dig_every_10(csv_path: &str) -> String {
 
 /// The sawtooth of the soil failures (Fig. 14).
 // The measured f_x includes the carried-soil inertia (M_x = 200 kg takes up
-// the released load, SPEC.md "Soil"), so the sawtooth of the soil failures is
+// the released load, docs/conventions.md "Soil"), so the sawtooth of the soil failures is
 // in its spring-damper part f_bk_x, logged beside it.
 #[test]
 fn paper_moving_pd_soil_force_drops_at_each_soil_failure() {
@@ -986,7 +986,12 @@ fn help_everywhere_exits_zero() {
         assert_eq!(excav(&["help", c.as_str()]).ok(), h, "help {c}");
         // Options with a value state their default.
         if h.contains("--every") {
-            assert!(squash(&h).contains("[default: 1]"), "{c} --help:\n{h}");
+            let default = if c == "paper" {
+                "[default: 10"
+            } else {
+                "[default: 1]"
+            };
+            assert!(squash(&h).contains(default), "{c} --help:\n{h}");
         }
     }
 
@@ -1078,4 +1083,38 @@ fn closed_stdout_exits_quietly() {
         assert_eq!(o.status.code(), Some(0), "{args:?}: stderr: {err}");
         assert!(err.is_empty(), "{args:?}: stderr: {err}");
     }
+}
+
+#[test]
+fn external_controller_is_refused_with_a_pointer_to_python() {
+    let dir = std::env::temp_dir().join(format!("excav-ext-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("x.csv");
+    // From the flag, and from a scenario file's control.controller.
+    let flag = excav(&[
+        "run",
+        "--controller",
+        "external",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert_eq!(flag.code, 2, "{}", flag.stderr);
+    assert!(flag.stderr.contains("--controller") && flag.stderr.contains("external"));
+    assert!(
+        flag.stderr.contains("Python") && flag.stderr.contains("step(tau="),
+        "{}",
+        flag.stderr
+    );
+    let file = dir.join("ext.scenario");
+    std::fs::write(&file, "control.controller = external\n").unwrap();
+    let from_file = excav(&["run", "--scenario", file.to_str().unwrap()]);
+    assert_eq!(from_file.code, 2, "{}", from_file.stderr);
+    assert!(
+        from_file.stderr.contains("control.controller"),
+        "{}",
+        from_file.stderr
+    );
+    // Nothing was written.
+    assert!(!csv.exists() && !dir.join("x.csv.meta").exists());
+    let _ = std::fs::remove_dir_all(&dir);
 }

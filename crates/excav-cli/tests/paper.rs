@@ -1,6 +1,6 @@
 //! `excav paper` on the real binary: every claim is met, and the table's
 //! metrics recomputed from the per-case CSVs it writes (an independent
-//! reading of the same rows, with SPEC.md's metric definitions) agree with
+//! reading of the same rows, with docs/conventions.md's metric definitions) agree with
 //! the printed values to the printed precision.
 
 use std::path::PathBuf;
@@ -16,7 +16,7 @@ fn paper_table_agrees_with_its_csvs() {
     let dir: PathBuf = std::env::temp_dir().join(format!("excav-paper-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let out = Command::new(env!("CARGO_BIN_EXE_excav"))
-        .args(["paper", "--csv-dir"])
+        .args(["paper", "--every", "1", "--csv-dir"])
         .arg(&dir)
         .output()
         .unwrap();
@@ -90,5 +90,34 @@ fn paper_table_agrees_with_its_csvs() {
         checked += 1;
     }
     assert_eq!(checked, 6, "{stdout}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn paper_csvs_default_to_every_tenth_step() {
+    // Every step of six 70 s cases was 230 MB; the default is 100 Hz.
+    let dir: PathBuf = std::env::temp_dir().join(format!("excav-paper10-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = Command::new(env!("CARGO_BIN_EXE_excav"))
+        .args(["paper", "--csv-dir"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let csv = std::fs::read_to_string(dir.join("paper-moving-pd.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    assert_eq!(rows.len(), 7_001);
+    // Rows at t = 0, 0.01, 0.02, ... s.
+    let t: Vec<f64> = rows[..3]
+        .iter()
+        .map(|r| r.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(t, [0.0, 0.01, 0.02]);
+    let meta = std::fs::read_to_string(dir.join("paper-moving-pd.csv.meta")).unwrap();
+    assert!(meta.contains("meta.every = 10"), "{meta}");
     let _ = std::fs::remove_dir_all(&dir);
 }

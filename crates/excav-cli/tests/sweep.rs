@@ -290,3 +290,53 @@ fn every_builtin_sweeps_to_the_same_bytes_in_lanes() {
         }
     }
 }
+
+#[test]
+fn progress_lines_on_a_non_terminal_only_when_asked() {
+    let short = [
+        "sweep",
+        "--samples",
+        "3",
+        "--controllers",
+        "pd",
+        "--set",
+        "path.duration=3",
+        "--set",
+        "path.hold=0.5",
+    ];
+    // stderr is a pipe here: no progress unless --progress.
+    let quiet = excav(&short);
+    assert!(
+        quiet.status.success(),
+        "{}",
+        String::from_utf8_lossy(&quiet.stderr)
+    );
+    assert!(
+        quiet.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&quiet.stderr)
+    );
+    let with = excav(&[&short[..], &["--progress"]].concat());
+    assert!(with.status.success());
+    let err = String::from_utf8(with.stderr).unwrap();
+    let last = err.lines().last().unwrap_or_default();
+    // One line each (no carriage returns), the last at 100 % with rate, ETA and elapsed.
+    assert!(!err.contains('\r'), "{err:?}");
+    assert!(last.starts_with("progress: 100% 3/3 samples"), "{err}");
+    assert!(
+        last.contains("/s") && last.contains("ETA 0 s") && last.contains("elapsed"),
+        "{err}"
+    );
+    // The summary on stdout is the same with or without progress (the
+    // header's first line holds the wall time and rate).
+    let body = |o: &[u8]| {
+        String::from_utf8_lossy(o)
+            .lines()
+            .skip(1)
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    assert_eq!(body(&with.stdout), body(&quiet.stdout));
+    let both = excav(&[&short[..], &["--progress", "--quiet"]].concat());
+    assert!(both.stderr.is_empty());
+}

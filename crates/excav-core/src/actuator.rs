@@ -48,7 +48,7 @@ impl Default for ActuatorParams {
 #[inline(always)]
 pub fn saturate<T: Real>(limit: &[T; 3], tau: &[T; 3]) -> ([T; 3], T::Mask) {
     let mut hit = T::Mask::splat(false);
-    let out = std::array::from_fn(|i| {
+    let out = crate::lanes::each(|i| {
         let lim = limit[i];
         let over = lim.gt(T::splat(0.0)) & tau[i].abs().gt(lim);
         hit = hit | over;

@@ -24,7 +24,7 @@ use crate::control::pd::{command_errors, pd_torque};
 use crate::control::trajectory::trench_point;
 use crate::control::{AnyController, ControllerKind};
 use crate::error::{Error, Result};
-use crate::lanes::{Isa, LaneKernel, Lanes, Mask, Real, dispatch};
+use crate::lanes::{Isa, LaneKernel, Lanes, Mask, Real, dispatch, each};
 use crate::sim::{
     DIVERGED_JOINT_RATE, HeldTorque, Metrics, MetricsAcc, PlantPoint, Simulator, StepRecord,
     TRIG_REFRESH, mass_change_impact, plant_substep,
@@ -496,16 +496,13 @@ impl<const W: usize> Batch<W> {
                 step: step.lane(i) as u64,
             });
             // ∫ τ·θ̇ dt with τ held: τ·Δθ (a dot product as nalgebra sums it).
-            let d: [Lanes<W>; 3] = std::array::from_fn(|k| q[k] - q_before[k]);
+            let d: [Lanes<W>; 3] = each(|k| q[k] - q_before[k]);
             self.acc.work += cmd[0] * d[0] + cmd[1] * d[1] + cmd[2] * d[2];
             // The new state's trig by angle sums, directly every TRIG_REFRESH.
             self.shifts += c(1.0);
             let abs = |q: &[Lanes<W>; 3]| [q[0], q[0] + q[1], q[0] + q[1] + q[2]];
             let (pa, pb) = (abs(&q), abs(&q_before));
-            let (shifted, shift_ok) = self
-                .point
-                .trig
-                .shift(&std::array::from_fn(|k| pa[k] - pb[k]));
+            let (shifted, shift_ok) = self.point.trig.shift(&each(|k| pa[k] - pb[k]));
             let keep = self.shifts.lt(c(f64::from(TRIG_REFRESH))) & shift_ok;
             let trig = if keep.all() {
                 shifted
@@ -527,7 +524,7 @@ impl<const W: usize> Batch<W> {
                 & self.moving.gt(c(0.0))
                 & fails(soil.env[0], tip[0], depth, self.s_slope, self.s_offset);
             let reset = enter | fail;
-            soil.env = [0, 1].map(|a| Real::select(reset, tip[a], soil.env[a]));
+            soil.env = each(|a| Real::select(reset, tip[a], soil.env[a]));
             soil.in_soil = Real::select(enter, c(1.0), Real::select(leave, c(0.0), soil.in_soil));
             self.failures = Real::select(fail, self.failures + c(1.0), self.failures);
             // Entry picks up the carried mass at rest: a plastic impact.
@@ -598,7 +595,7 @@ impl<const W: usize> Batch<W> {
         let xf = match self.kind {
             ControllerKind::Compliance => {
                 let rate = filter_step(self.decay, self.rate_gain, &mut self.fhat, &force);
-                std::array::from_fn(|a| {
+                each(|a| {
                     let (x_f, beta) = accommodation(
                         self.alpha[a],
                         self.beta0[a],

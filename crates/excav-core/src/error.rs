@@ -89,7 +89,7 @@ impl Error {
         }
     }
 
-    /// The run status word of SPEC.md ("Metrics of a run"): `diverged`,
+    /// The run status word of docs/conventions.md ("Metrics of a run"): `diverged`,
     /// `unreachable`, `invalid` (a parameter out of range) or `error`.
     pub fn status(&self) -> &'static str {
         match self {

@@ -194,6 +194,18 @@ impl Real for f64 {
     }
 }
 
+/// `[f(0), f(1), …, f(N−1)]`, always inlined: `std::array::from_fn` over
+/// lane values is sometimes left as a call, and a call in the lane kernel
+/// makes it spill every live vector register (all are caller-saved).
+#[inline(always)]
+pub fn each<T: Copy + Default, const N: usize>(mut f: impl FnMut(usize) -> T) -> [T; N] {
+    let mut out = [T::default(); N];
+    for (i, o) in out.iter_mut().enumerate() {
+        *o = f(i);
+    }
+    out
+}
+
 /// W truth values, one per lane, each held as a 64-bit word of all ones
 /// (true) or all zeros (false): the form SIMD comparisons produce and
 /// blends read, so no conversion runs between them.

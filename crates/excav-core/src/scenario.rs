@@ -82,7 +82,7 @@ impl Default for PathParams {
 /// Simulation timing.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SimParams {
-    /// Control period, s; default 0.001 (stable and accurate, SPEC.md "Numerics").
+    /// Control period, s; default 0.001 (stable and accurate, docs/conventions.md "Numerics").
     pub dt: f64,
     /// Plant RK4 substeps per control period; default 1.
     pub substeps: Substeps,

@@ -1,6 +1,6 @@
 //! The wrist force/torque sensor between the soil and the controller.
 //!
-//! The true tip force F_c (SPEC.md "Timing": at x_k under the torque held
+//! The true tip force F_c (docs/conventions.md "Timing": at x_k under the torque held
 //! from step k−1) passes, per axis, through
 //!
 //! 1. a first-order low-pass of bandwidth f_c (exact discretisation at the

@@ -1,7 +1,7 @@
 //! The closed loop: arm + soil plant integrated by RK4, a controller at the
 //! control rate, records handed to a caller-owned sink, and the run metrics.
 //!
-//! # Timing (SPEC.md)
+//! # Timing (docs/conventions.md)
 //!
 //! `dt` is the control period; the plant is integrated with `substeps` RK4
 //! steps of `h = dt/substeps` per period with τ held (zero-order hold). The
@@ -67,7 +67,7 @@ pub struct SimConfig {
     pub sensor: SensorParams,
 }
 
-/// One control step as the loop hands it out (the columns of SPEC.md "Names").
+/// One control step as the loop hands it out (the columns of docs/conventions.md "Names").
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct StepRecord {
     /// Control step index k.
@@ -126,7 +126,7 @@ impl<F: FnMut(&StepRecord)> Recorder for F {
     }
 }
 
-/// The metrics of a run (SPEC.md "Metrics of a run").
+/// The metrics of a run (docs/conventions.md "Metrics of a run").
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Metrics {
     /// Max |e| over the path phase, m.
@@ -178,6 +178,20 @@ impl Metrics {
         "compliance_y",
         "time_saturated",
         "rock_breakouts",
+        "blocked_time",
+    ];
+
+    /// The metrics where lower is better whatever the controller (tracking
+    /// errors, peak forces, time saturated or blocked), the ones a paired
+    /// comparison ranks; the others are signed (`compliance_*`) or not a
+    /// quality (failures, accommodation, work, breakouts).
+    pub const LOWER_IS_BETTER: [&'static str; 7] = [
+        "max_depth_err",
+        "rms_depth_err",
+        "final_x_err",
+        "peak_force_x",
+        "peak_force_y",
+        "time_saturated",
         "blocked_time",
     ];
 
@@ -412,7 +426,8 @@ impl<T: Real> PlantPoint<T> {
     pub fn derivative(&self, tau: &[T; 3], qd: &[T; 3]) -> [T; 6] {
         let p = self.phi_accel(tau);
         let nan = T::splat(f64::NAN);
-        let qdd = [p[0], p[1] - p[0], p[2] - p[1]].map(|v| T::select(self.ok, v, nan));
+        let d = [p[0], p[1] - p[0], p[2] - p[1]];
+        let qdd: [T; 3] = crate::lanes::each(|k| T::select(self.ok, d[k], nan));
         [qd[0], qd[1], qd[2], qdd[0], qdd[1], qdd[2]]
     }
 
@@ -428,11 +443,11 @@ impl<T: Real> PlantPoint<T> {
         }
         let pdd = self.phi_accel(tau);
         let j = &self.jac_phi;
-        let acc: [T; 2] = std::array::from_fn(|r| {
+        let acc: [T; 2] = crate::lanes::each(|r| {
             j[r][0] * pdd[0] + j[r][1] * pdd[1] + j[r][2] * pdd[2] + self.jdot_qdot[r]
         });
         let fc =
-            std::array::from_fn(|r| T::select(massless, self.f[r], self.m[r] * acc[r] + self.f[r]));
+            crate::lanes::each(|r| T::select(massless, self.f[r], self.m[r] * acc[r] + self.f[r]));
         (fc, self.f, massless | self.ok)
     }
 }
@@ -527,7 +542,7 @@ impl<T: Real, S: SoilForce<T>, A: StageTorque<T>> Derivative<T, 6> for Stages<'_
         let q = [x[0], x[1], x[2]];
         let qd = [x[3], x[4], x[5]];
         let phi = absolute_lanes(&q);
-        let d = std::array::from_fn(|k| phi[k] - self.phi0[k]);
+        let d = crate::lanes::each(|k| phi[k] - self.phi0[k]);
         let trig = self.trig0.shifted_or_direct(&d, &q);
         PlantPoint::new(self.arm, self.soil, trig, &qd).derivative(&self.tau.at(t, &qd), &qd)
     }

@@ -126,3 +126,33 @@ pub fn short_repr(arg: &Bound<'_, PyAny>) -> String {
         r
     }
 }
+
+/// `pandas.DataFrame(columns)`, each zero-copy [`crate::column::Column`]
+/// first turned into a numpy array (pandas is optional: without it the
+/// ImportError says how to get it; numpy comes with pandas).
+pub fn data_frame<'py>(
+    columns: &Bound<'py, pyo3::types::PyDict>,
+    what: &str,
+    index_name: Option<&str>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let py = columns.py();
+    let pd = py.import("pandas").map_err(|e| {
+        pyo3::exceptions::PyImportError::new_err(format!(
+            "{what} needs pandas, an optional dependency (pip install pandas): {e}"
+        ))
+    })?;
+    let asarray = py.import("numpy")?.getattr("asarray")?;
+    let d = pyo3::types::PyDict::new(py);
+    for (k, v) in columns.iter() {
+        if v.is_instance_of::<crate::column::Column>() {
+            d.set_item(k, asarray.call1((v,))?)?;
+        } else {
+            d.set_item(k, v)?;
+        }
+    }
+    let df = pd.getattr("DataFrame")?.call1((d,))?;
+    if let Some(name) = index_name {
+        df.getattr("index")?.setattr("name", name)?;
+    }
+    Ok(df)
+}

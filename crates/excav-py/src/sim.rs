@@ -228,7 +228,7 @@ fn io_err(path: &Path, e: std::io::Error) -> Error {
 
 #[pymethods]
 impl Run {
-    /// Column names (the CLI's CSV header, SPEC.md "Names").
+    /// Column names (the CLI's CSV header, docs/conventions.md "Names").
     #[getter]
     fn columns(&self) -> Vec<&'static str> {
         COLUMNS.to_vec()
@@ -257,7 +257,13 @@ impl Run {
         Ok(d)
     }
 
-    /// Metrics (SPEC.md "Metrics of a run"): max_depth_err, rms_depth_err,
+    /// Every column as a pandas DataFrame (one row per record, the columns
+    /// of `columns` in order, `t_s` in s among them). pandas is optional.
+    fn to_pandas<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        crate::convert::data_frame(&self.to_dict(py)?, "Run.to_pandas", Some("record"))
+    }
+
+    /// Metrics (docs/conventions.md "Metrics of a run"): max_depth_err, rms_depth_err,
     /// final_x_err (m), peak_force_x/y (N), failures, max_x_f/y_f (m),
     /// joint_work (J), compliance_x/y (m/N), t_end (s), status, error.
     #[getter]
@@ -327,17 +333,49 @@ impl Run {
     /// Writes an MCAP log for Foxglove, the file of `excav run --mcap PATH
     /// --mcap-every N` (N defaults to this run's `every`). The simulator is
     /// deterministic: this re-runs the same dig with the MCAP recorder attached.
-    #[pyo3(signature = (path, *, every = None))]
+    /// `start` is the log time of t = 0 (`excav run --mcap-start`): "epoch"
+    /// (the default), "now", Unix seconds (a number or its text), or a UTC
+    /// time "YYYY-MM-DDTHH:MM:SS[.f]Z".
+    #[pyo3(signature = (path, *, every = None, start = None))]
     fn write_mcap(
         &self,
         py: Python<'_>,
         path: PathBuf,
         every: Option<&Bound<'_, PyAny>>,
+        start: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<()> {
         let every = match every {
             Some(e) => integer(e, "every", 1)?,
             None => self.every,
         };
+        let start_text = match start {
+            None => "epoch".to_owned(),
+            Some(v) if v.is_instance_of::<pyo3::types::PyString>() => v.extract::<String>()?,
+            // Unix seconds as an int or a float: written out exactly (an
+            // int) or to the ns (a float), then parsed as the text form.
+            Some(v) if v.is_instance_of::<pyo3::types::PyBool>() => {
+                return Err(pyo3::exceptions::PyTypeError::new_err(
+                    "start: a bool is not a time; give \"epoch\", \"now\", Unix seconds or \"YYYY-MM-DDTHH:MM:SSZ\"",
+                ));
+            }
+            Some(v) if v.is_instance_of::<pyo3::types::PyInt>() => v.str()?.to_string(),
+            Some(v) if v.is_instance_of::<pyo3::types::PyFloat>() => {
+                let x: f64 = v.extract()?;
+                if x.is_finite() && x >= 0.0 {
+                    format!("{x:.9}")
+                } else {
+                    format!("{x}")
+                }
+            }
+            Some(v) => {
+                return Err(pyo3::exceptions::PyTypeError::new_err(format!(
+                    "start: expected a str or Unix seconds (int or float), got {}",
+                    v.get_type().name()?
+                )));
+            }
+        };
+        let start_ns = excav_core::record::mcap::parse_start_time("start", &start_text)
+            .map_err(|e| crate::errors::to_py(py, e))?;
         let sc = &self.scenario;
         let provenance = [
             (
@@ -349,10 +387,12 @@ impl Run {
             ),
             ("controller", self.controller().to_owned()),
             ("mcap_every", every.to_string()),
+            ("mcap_start_ns", start_ns.to_string()),
         ];
         detached(py, || {
             let mut sim = sc.build()?;
-            let mut rec = McapRecorder::for_simulator(&path, &sim, &sc.to_text(), &provenance)?;
+            let mut rec = McapRecorder::for_simulator(&path, &sim, &sc.to_text(), &provenance)?
+                .starting_at(start_ns);
             sim.run(every, &mut rec)?;
             rec.finish()
         })

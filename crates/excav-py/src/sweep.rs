@@ -23,11 +23,14 @@ use pyo3::types::{PyDict, PyFloat, PyList, PyString, PyTuple};
 use std::io::Write;
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Duration;
 
 /// How often a running sweep looks for Ctrl-C.
 const SIGNAL_POLL: Duration = Duration::from_millis(50);
+
+/// The least time between two calls of a sweep's progress callback.
+const PROGRESS_EVERY: Duration = Duration::from_millis(200);
 
 /// Number of metrics (`Metrics::NAMES`).
 const NMETRIC: usize = Metrics::NAMES.len();
@@ -135,26 +138,62 @@ fn spec_of(
 /// Runs `spec` (its range) on `threads` threads with the GIL released; this
 /// thread looks for Ctrl-C every 50 ms and, on one, cancels the workers
 /// (each finishes its current sample) and raises KeyboardInterrupt.
-fn run_spec(py: Python<'_>, spec: &SweepSpec, threads: usize, lanes: &str) -> PyResult<Vec<Row>> {
+///
+/// `progress`, if given, is called as `progress(done, total)` (samples) from
+/// this thread with the GIL held: at most every [`PROGRESS_EVERY`] while the
+/// count moves, and once at the end; an exception it raises cancels the
+/// sweep and propagates.
+fn run_spec(
+    py: Python<'_>,
+    spec: &SweepSpec,
+    threads: usize,
+    lanes: &str,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<Vec<Row>> {
     let lanes = Lanes::parse("lanes", lanes).map_err(|e| to_py(py, e))?;
     let cancel = AtomicBool::new(false);
+    let done = AtomicU64::new(0);
+    let total = spec.range.1 - spec.range.0;
     let (interrupt, joined) = py.detach(|| {
         std::thread::scope(|s| {
             let (tx, rx) = std::sync::mpsc::channel::<()>();
-            let cancel = &cancel;
+            let (cancel, done) = (&cancel, &done);
             let worker = s.spawn(move || {
-                let mut rows =
-                    Vec::with_capacity((spec.range.1 - spec.range.0).min(1 << 16) as usize);
-                let complete = spec.run_lanes(threads, lanes, cancel, |r| rows.push(row_of(r)));
+                let mut rows = Vec::with_capacity(total.min(1 << 16) as usize);
+                let complete = spec.run_lanes(threads, lanes, cancel, |r| {
+                    rows.push(row_of(r));
+                    done.fetch_add(1, Ordering::Relaxed);
+                });
                 drop(tx);
                 (complete, rows)
             });
             let mut interrupt = None;
-            while let Err(std::sync::mpsc::RecvTimeoutError::Timeout) = rx.recv_timeout(SIGNAL_POLL)
-            {
-                if let Err(e) = Python::attach(|py| py.check_signals()) {
+            let (mut told, mut told_at) = (u64::MAX, std::time::Instant::now());
+            loop {
+                let finished = !matches!(
+                    rx.recv_timeout(SIGNAL_POLL),
+                    Err(std::sync::mpsc::RecvTimeoutError::Timeout)
+                );
+                let n = done.load(Ordering::Relaxed);
+                let report = progress.is_some()
+                    && n != told
+                    && (finished || told_at.elapsed() >= PROGRESS_EVERY);
+                let r = Python::attach(|py| {
+                    py.check_signals()?;
+                    if report && let Some(f) = &progress {
+                        f.call1(py, (n, total))?;
+                    }
+                    Ok::<(), PyErr>(())
+                });
+                if report {
+                    (told, told_at) = (n, std::time::Instant::now());
+                }
+                if let Err(e) = r {
                     cancel.store(true, Ordering::Relaxed);
                     interrupt = Some(e);
+                    break;
+                }
+                if finished {
                     break;
                 }
             }
@@ -179,7 +218,7 @@ fn default_threads() -> usize {
 
 /// Runs a whole sweep here (threads; Ctrl-C between samples).
 #[pyfunction]
-#[pyo3(signature = (scenario, vary, controllers, samples, seed, threads = None, lanes = "auto"))]
+#[pyo3(signature = (scenario, vary, controllers, samples, seed, threads = None, lanes = "auto", progress = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn _sweep_local(
     py: Python<'_>,
@@ -190,6 +229,7 @@ pub fn _sweep_local(
     seed: u64,
     threads: Option<usize>,
     lanes: &str,
+    progress: Option<Py<PyAny>>,
 ) -> PyResult<SweepResult> {
     let base = scenario_arg(scenario)?;
     let spec = spec_of(py, base, vary, &controllers, samples, seed)?;
@@ -198,6 +238,7 @@ pub fn _sweep_local(
         &spec,
         threads.unwrap_or_else(default_threads).max(1),
         lanes,
+        progress,
     )?;
     SweepResult::new(py, spec, rows)
 }
@@ -243,7 +284,7 @@ pub fn _sweep_shard<'py>(
     let mut spec = spec_of(py, base, Some(vary), &controllers, samples, seed)?;
     spec.range = (start, end);
     detached(py, || spec.validate())?;
-    let rows = run_spec(py, &spec, threads.max(1), lanes)?;
+    let rows = run_spec(py, &spec, threads.max(1), lanes, None)?;
     let out = PyList::empty(py);
     for (i, row) in (start..end).zip(&rows) {
         let drawn = PyList::empty(py);
@@ -669,13 +710,28 @@ impl SweepResult {
         Ok(d)
     }
 
+    /// Every column as a pandas DataFrame: a row per sample (index `sample`),
+    /// the drawn values and `CONTROLLER.METRIC` / `.status` / `.error`
+    /// columns of `columns`, NaN where a run failed. pandas is optional.
+    fn to_pandas<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyAny>> {
+        crate::convert::data_frame(
+            &Self::to_dict(slf)?,
+            "SweepResult.to_pandas",
+            Some("sample"),
+        )
+    }
+
     /// Summary statistics like the CLI's table, for every metric:
     /// `{"controllers", "samples", "seed", "vary",
     ///   "stats": {controller: {metric: {n, mean, std, p5, p50, p95}}},
     ///   "failures": {controller: {status: count}},
-    ///   "paired": {controller: {metric: {pairs, share_better, median_improvement}}}}`
+    ///   "paired": {controller: {metric: {pairs, share_better, median_improvement}}},
+    ///   "paired_metrics": [...]}`
     /// where paired compares each controller with the first on the same
-    /// samples (share where it is strictly lower; median of first − it).
+    /// samples (share where it is strictly lower; median of first − it), for
+    /// the metrics where lower is better only (`paired_metrics`: the tracking
+    /// errors, peak forces and time saturated or blocked; signed quantities
+    /// such as `compliance_y` are not ranked).
     fn summary<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
         d.set_item("controllers", self.controllers())?;
@@ -707,6 +763,9 @@ impl SweepResult {
             if c > 0 {
                 let per = PyDict::new(py);
                 for (k, name) in Metrics::NAMES.iter().enumerate() {
+                    if !Metrics::LOWER_IS_BETTER.contains(name) {
+                        continue;
+                    }
                     let (pairs, share, med) = self.paired(c, k);
                     let e = PyDict::new(py);
                     e.set_item("pairs", pairs)?;
@@ -720,6 +779,7 @@ impl SweepResult {
         d.set_item("stats", stats)?;
         d.set_item("failures", failures)?;
         d.set_item("paired", paired)?;
+        d.set_item("paired_metrics", Metrics::LOWER_IS_BETTER.to_vec())?;
         Ok(d)
     }
 

@@ -3,7 +3,7 @@
 
 use super::{Failure, command_line, load_scenario_with_meta, out};
 use crate::args::RunArgs;
-use excav_core::record::mcap::McapRecorder;
+use excav_core::record::mcap::{McapRecorder, parse_start_time};
 use excav_core::record::{AtomicFile, CsvRecorder, meta_path, meta_text};
 use excav_core::{ControllerKind, Error, Metrics, Recorder, Scenario, StepRecord};
 
@@ -25,6 +25,22 @@ pub fn run(a: RunArgs) -> Result<(), Failure> {
         sc.controller = ControllerKind::parse(c)
             .ok_or_else(|| Error::invalid("--controller", c, ControllerKind::CHOICES))?;
     }
+    if sc.controller == ControllerKind::External {
+        // Without a caller to supply the torques the arm would fall limp.
+        let key = if a.controller.is_some() {
+            "--controller"
+        } else {
+            "control.controller"
+        };
+        return Err(Error::invalid(
+            key,
+            "external",
+            "pd | compliance | adaptive (`external` takes its joint torques from a caller: \
+             use the Python API, excav.Simulator(scenario, controller=\"external\").step(tau=...))",
+        )
+        .into());
+    }
+    let mcap_start = parse_start_time("--mcap-start", &a.mcap_start)?;
     let mut sim = sc.build()?;
     let provenance = |every_key: &'static str, n: u64| {
         [
@@ -38,12 +54,13 @@ pub fn run(a: RunArgs) -> Result<(), Failure> {
         None => None,
     };
     let mut mcap = match &a.mcap {
-        Some(path) => Some(McapRecorder::for_simulator(
-            path,
-            &sim,
-            &sc.to_text(),
-            &provenance("mcap_every", a.mcap_every),
-        )?),
+        Some(path) => {
+            let mut p = provenance("mcap_every", a.mcap_every).to_vec();
+            p.push(("mcap_start_ns", mcap_start.to_string()));
+            Some(
+                McapRecorder::for_simulator(path, &sim, &sc.to_text(), &p)?.starting_at(mcap_start),
+            )
+        }
         None => None,
     };
     let mut sinks = FanOut {
@@ -131,6 +148,13 @@ impl FanOut<'_> {
 }
 
 impl Recorder for FanOut<'_> {
+    fn terrain(&mut self, terrain: &excav_core::soil::Terrain) {
+        // Only the MCAP scene draws the carved surface.
+        if let Some((rec, _)) = &mut self.mcap {
+            rec.terrain(terrain);
+        }
+    }
+
     fn record(&mut self, r: &StepRecord) {
         if let Some((rec, every)) = &mut self.csv
             && r.step.is_multiple_of(*every)

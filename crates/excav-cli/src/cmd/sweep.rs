@@ -61,36 +61,85 @@ pub fn spec(a: &SweepArgs) -> Result<SweepSpec, Error> {
     Ok(s)
 }
 
+/// How a sweep reports its progress on stderr.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum ProgressMode {
+    /// Nothing (`--quiet`, or not a terminal without `--progress`).
+    Off,
+    /// A bar redrawn in place (a terminal).
+    Bar,
+    /// A line every [`LINE_PERIOD`] and at the end (`--progress` on a file or pipe).
+    Lines,
+}
+
+/// The interval of progress lines on a non-terminal.
+const LINE_PERIOD: Duration = Duration::from_secs(5);
+
 struct Progress {
-    on: bool,
+    mode: ProgressMode,
     start: Instant,
     last: Instant,
     total: u64,
 }
 
 impl Progress {
-    fn tick(&mut self, done: u64) {
-        if !self.on || (self.last.elapsed() < Duration::from_millis(100) && done < self.total) {
-            return;
+    fn new(quiet: bool, forced: bool, terminal: bool, total: u64) -> Self {
+        let mode = match (quiet, terminal, forced) {
+            (true, _, _) => ProgressMode::Off,
+            (false, true, _) => ProgressMode::Bar,
+            (false, false, true) => ProgressMode::Lines,
+            (false, false, false) => ProgressMode::Off,
+        };
+        Progress {
+            mode,
+            start: Instant::now(),
+            last: Instant::now(),
+            total,
         }
-        self.last = Instant::now();
+    }
+
+    /// The count, share, rate and ETA after `done` of `total` samples.
+    fn status(&self, done: u64) -> String {
         let el = self.start.elapsed().as_secs_f64();
         let rate = done as f64 / el.max(1e-9);
         let eta = (self.total - done) as f64 / rate.max(1e-9);
-        let frac = done as f64 / self.total as f64;
-        let bar = "#".repeat((frac * 30.0) as usize);
-        let mut e = std::io::stderr().lock();
-        let _ = write!(
-            e,
-            "\r[{bar:<30}] {:3.0}% {done}/{} samples  {rate:.1}/s  ETA {eta:.0} s ",
+        let frac = done as f64 / self.total.max(1) as f64;
+        format!(
+            "{:3.0}% {done}/{} samples  {rate:.1}/s  ETA {eta:.0} s",
             frac * 100.0,
             self.total
-        );
+        )
+    }
+
+    fn tick(&mut self, done: u64) {
+        let period = match self.mode {
+            ProgressMode::Off => return,
+            ProgressMode::Bar => Duration::from_millis(100),
+            ProgressMode::Lines => LINE_PERIOD,
+        };
+        if self.last.elapsed() < period && done < self.total {
+            return;
+        }
+        self.last = Instant::now();
+        let status = self.status(done);
+        let mut e = std::io::stderr().lock();
+        let _ = match self.mode {
+            ProgressMode::Bar => {
+                let frac = done as f64 / self.total.max(1) as f64;
+                let bar = "#".repeat((frac * 30.0) as usize);
+                write!(e, "\r[{bar:<30}] {status} ")
+            }
+            _ => writeln!(
+                e,
+                "progress: {status}  (elapsed {:.0} s)",
+                self.start.elapsed().as_secs_f64()
+            ),
+        };
         let _ = e.flush();
     }
 
     fn clear(&self) {
-        if self.on {
+        if self.mode == ProgressMode::Bar {
             let _ = write!(std::io::stderr().lock(), "\r\x1b[2K");
         }
     }
@@ -119,12 +168,7 @@ pub fn run(a: &SweepArgs) -> Result<(), Failure> {
             .and_then(|k| s.vary.iter().position(|v| &v.key == k));
     let mut groups: Vec<(String, Summary)> = Vec::new();
     let total = s.range.1 - s.range.0;
-    let mut prog = Progress {
-        on: !a.quiet && std::io::stderr().is_terminal(),
-        start: Instant::now(),
-        last: Instant::now(),
-        total,
-    };
+    let mut prog = Progress::new(a.quiet, a.progress, std::io::stderr().is_terminal(), total);
     let cancel = AtomicBool::new(false);
     let mut done = 0u64;
     let mut buf = String::new();
@@ -285,7 +329,9 @@ pub fn report(a: &SweepArgs, s: &SweepSpec, sum: &Summary, wall: f64, threads: u
     }
     if s.controllers.len() > 1 {
         let base = s.controllers[0].name();
-        o.push_str(&format!("\npaired on the same soils, against {base}:\n"));
+        o.push_str(&format!(
+            "\npaired on the same soils, against {base} (lower is better on each):\n"
+        ));
         for (c, kind) in s.controllers.iter().enumerate().skip(1) {
             for (name, unit, scale) in &metrics[..3] {
                 let (pairs, share, med) = sum.paired(c, name);

@@ -1,7 +1,7 @@
 //! The planar 3-link digging arm (Table 2): parameters, kinematics and
 //! Lagrangian dynamics in closed form.
 //!
-//! Conventions (SPEC.md): base at the origin, x right, y up, gravity along −y.
+//! Conventions (docs/conventions.md): base at the origin, x right, y up, gravity along −y.
 //! θ1 is absolute from +x; θ2, θ3 are relative. Absolute link angles are
 //! φ = T θ with T lower-triangular ones: φ1 = θ1, φ2 = θ1+θ2, φ3 = θ1+θ2+θ3.
 //! Links are uniform rods of mass m_k and length l_k (centre of mass at l_k/2,
@@ -154,8 +154,8 @@ impl<T: Real> Trig<T> {
     #[inline(always)]
     pub fn select(m: T::Mask, a: &Self, b: &Self) -> Self {
         Trig {
-            s: std::array::from_fn(|k| T::select(m, a.s[k], b.s[k])),
-            c: std::array::from_fn(|k| T::select(m, a.c[k], b.c[k])),
+            s: crate::lanes::each(|k| T::select(m, a.s[k], b.s[k])),
+            c: crate::lanes::each(|k| T::select(m, a.c[k], b.c[k])),
         }
     }
 
@@ -848,7 +848,7 @@ impl<T: Real> Accel<T> {
             m_add[1] * e.jdot_qdot[1] + f_resist[1],
         ];
         let j = &e.jac_phi;
-        let base = std::array::from_fn(|i| -(e.c[i] + e.g[i]) - (j[0][i] * f[0] + j[1][i] * f[1]));
+        let base = crate::lanes::each(|i| -(e.c[i] + e.g[i]) - (j[0][i] * f[0] + j[1][i] * f[1]));
         let h = &e.h;
         let (mx, my) = (m_add[0], m_add[1]);
         // H + J_φᵀ diag(m) J_φ, lower triangle, entry by entry.
@@ -872,7 +872,7 @@ impl<T: Real> Accel<T> {
     pub fn phi_accel(&self, tau: &[T; 3]) -> [T; 3] {
         let t = phi_torque(tau);
         self.factor
-            .solve(&std::array::from_fn(|i| t[i] + self.base[i]))
+            .solve(&crate::lanes::each(|i| t[i] + self.base[i]))
     }
 
     /// The same with the inverse of the inertia matrix formed explicitly:
@@ -908,9 +908,9 @@ impl<T: Real> AccelInv<T> {
     #[inline(always)]
     pub fn phi_accel(&self, tau: &[T; 3]) -> [T; 3] {
         let t = phi_torque(tau);
-        let v: [T; 3] = std::array::from_fn(|i| t[i] + self.base[i]);
+        let v: [T; 3] = crate::lanes::each(|i| t[i] + self.base[i]);
         let a = &self.inv;
-        std::array::from_fn(|i| a[i][0] * v[0] + a[i][1] * v[1] + a[i][2] * v[2])
+        crate::lanes::each(|i| a[i][0] * v[0] + a[i][1] * v[1] + a[i][2] * v[2])
     }
 }
 
@@ -1026,7 +1026,7 @@ mod tests {
 
     #[test]
     fn spec_check_values_at_zero() {
-        // SPEC.md: M and G at q = 0 for the Table 2 arm.
+        // docs/conventions.md: M and G at q = 0 for the Table 2 arm.
         let arm = Arm::default();
         let m = arm.mass_matrix(&Vector3::zeros());
         let expect = [

@@ -250,16 +250,16 @@ impl<T: Real> AdaptiveLaw<T> {
     pub fn step(&self, st: &mut AdaptiveState<T>, fhat: &[T; 2], dev: &[T; 2]) -> [T; 2] {
         let one = T::splat(1.0);
         let started = st.started.gt(T::splat(0.0));
-        let e: [T; 2] = std::array::from_fn(|i| {
+        let e: [T; 2] = crate::lanes::each(|i| {
             let psi = (fhat[i].abs() / self.f_min).min(one);
             (self.c_d[i] * fhat[i] - dev[i]) * psi
         });
-        let ed: [T; 2] = std::array::from_fn(|i| {
+        let ed: [T; 2] = crate::lanes::each(|i| {
             T::select(started, (e[i] - st.e_prev[i]) / self.dt, T::splat(0.0))
         });
         st.started = one;
         st.e_prev = e;
-        std::array::from_fn(|i| self.axis(st, i, e[i], ed[i]))
+        crate::lanes::each(|i| self.axis(st, i, e[i], ed[i]))
     }
 
     /// One adaptation step on axis `i` from error `e` (m) and its rate `ed`

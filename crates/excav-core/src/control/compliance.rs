@@ -79,8 +79,8 @@ fn sech_parts<T: Real>(x: T) -> (T, T) {
 #[inline(always)]
 pub fn filter_step<T: Real>(decay: T, rate_gain: T, fhat: &mut [T; 2], force: &[T; 2]) -> [T; 2] {
     let a = decay;
-    let rate = std::array::from_fn(|i| (force[i] - fhat[i]) * rate_gain);
-    *fhat = std::array::from_fn(|i| fhat[i] * a + force[i] * (T::splat(1.0) - a));
+    let rate = crate::lanes::each(|i| (force[i] - fhat[i]) * rate_gain);
+    *fhat = crate::lanes::each(|i| fhat[i] * a + force[i] * (T::splat(1.0) - a));
     rate
 }
 

@@ -17,7 +17,7 @@ pub fn pd_torque<T: Real>(
     qd_cmd: &[T; 3],
     qd: &[T; 3],
 ) -> [T; 3] {
-    std::array::from_fn(|k| kd[k] * (qd_cmd[k] - qd[k]) + kp[k] * e[k]) // Eq. 8
+    crate::lanes::each(|k| kd[k] * (qd_cmd[k] - qd[k]) + kp[k] * e[k]) // Eq. 8
 }
 
 /// The command θ_c of the IK solution `sol` and its error θ_c − θ from the
@@ -32,7 +32,7 @@ pub fn command_errors<T: Real>(
     trig: &Trig<T>,
 ) -> ([T; 3], [T; 3]) {
     let (mut e, ok) = sol.angle_errors_lanes(q, trig);
-    let mut q_cmd: [T; 3] = std::array::from_fn(|k| q[k] + e[k]);
+    let mut q_cmd: [T; 3] = crate::lanes::each(|k| q[k] + e[k]);
     if !ok.all() {
         for i in 0..T::WIDTH {
             if !ok.lane(i) {
@@ -47,7 +47,7 @@ pub fn command_errors<T: Real>(
     (q_cmd, e)
 }
 
-/// PD gains (defaults: SPEC.md "Numerics").
+/// PD gains (defaults: docs/conventions.md "Numerics").
 ///
 /// The paper gives no gains. K_p = (1000, 1000, 300) N·m/rad and
 /// K_d = (127.9, 83.8, 2.83) N·m·s/rad, i.e. K_d,i = 2√(K_p,i M_ii(θ0)) —

@@ -1,7 +1,7 @@
 //! The desired path: a level trench with a minimum-jerk time law, then a hold.
 //!
 //! The paper gives neither the end point nor the timing. Our defaults
-//! (SPEC.md): from (1.0, −0.15) m to x = 0.5 m, right to left, at constant
+//! (docs/conventions.md): from (1.0, −0.15) m to x = 0.5 m, right to left, at constant
 //! depth, with the minimum-jerk law s(τ) = 10τ³ − 15τ⁴ + 6τ⁵ (τ = t/T) over
 //! T = 60 s, then a hold; the bucket's absolute angle is held at −90°.
 

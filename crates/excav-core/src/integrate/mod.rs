@@ -37,7 +37,7 @@ pub fn rk4_finish<T: Real, const N: usize>(
 ) -> [[T; N]; 3] {
     let half = T::splat(0.5) * h;
     let stage =
-        |k: &[T; N], s: T, x: &[T; N]| -> [T; N] { std::array::from_fn(|i| x[i] + k[i] * s) };
+        |k: &[T; N], s: T, x: &[T; N]| -> [T; N] { crate::lanes::each(|i| x[i] + k[i] * s) };
     let k2 = f.at(t + half, &stage(k1, half, x));
     let k3 = f.at(t + half, &stage(&k2, half, x));
     let k4 = f.at(t + h, &stage(&k3, h, x));

@@ -15,7 +15,7 @@
 //!   (outline in the bucket frame), `setpoint` (ρ_env, and the soil spring to
 //!   the tip while in soil), `command` (x_c), `force` (F_c arrow at the tip)
 //!
-//! The `excav.*` schemas are flat, with the column names of SPEC.md "Names"
+//! The `excav.*` schemas are flat, with the column names of docs/conventions.md "Names"
 //! ([`super::COLUMNS`]) and the values of [`super::row_values`], so the Plot
 //! panel takes paths such as `/tip.depth_err`; `in_soil` is a boolean and
 //! `failures` an integer. Log time = publish time = the simulated time in ns
@@ -532,6 +532,106 @@ pub fn time_ns(t_s: f64) -> u64 {
     (t_s * 1e9).round().max(0.0) as u64
 }
 
+/// The latest start time [`parse_start_time`] accepts: 2199-12-31T23:59:59Z,
+/// in Unix seconds (so that start + simulated time, in ns, stays inside the
+/// i64 that many MCAP tools read log times into, for 60 years of simulation).
+pub const START_TIME_MAX_S: u64 = 7_258_118_399;
+
+/// The words a log's start time may be given in (for error messages).
+pub const START_TIME_FORMS: &str = "epoch (the default: 1970-01-01T00:00:00Z), now, Unix seconds \
+     (e.g. 1765000000 or 1765000000.25), or a UTC time YYYY-MM-DDTHH:MM:SS[.fff]Z, \
+     up to 2199-12-31T23:59:59Z";
+
+/// The wall-clock time, in Unix ns, that simulated t = 0 is logged at:
+/// `epoch` (0), `now`, Unix seconds, or UTC `YYYY-MM-DDTHH:MM:SS[.f]Z`
+/// (RFC 3339 with the `Z` offset). `key` names the setting in the error.
+pub fn parse_start_time(key: &str, text: &str) -> Result<u64> {
+    let shown: String = if text.chars().count() > 64 {
+        text.chars().take(64).chain("…".chars()).collect()
+    } else {
+        text.to_owned()
+    };
+    let bad = || Error::invalid(key, &shown, START_TIME_FORMS);
+    let t = text.trim();
+    if t == "epoch" {
+        return Ok(0);
+    }
+    if t == "now" {
+        let d = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_err(|_| bad())?;
+        return Ok(d.as_secs() * 1_000_000_000 + u64::from(d.subsec_nanos()));
+    }
+    // Whole seconds and a fraction (up to ns), from "S[.F]".
+    let seconds = |s: &str| -> Option<(u64, u64)> {
+        let (whole, frac) = s.split_once('.').unwrap_or((s, ""));
+        let digits = |d: &str| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit());
+        if !digits(whole) || !(frac.is_empty() || digits(frac)) || frac.len() > 9 {
+            return None;
+        }
+        let w: u64 = whole.parse().ok()?;
+        let f: u64 = if frac.is_empty() {
+            0
+        } else {
+            format!("{frac:0<9}").parse().ok()?
+        };
+        Some((w, f))
+    };
+    let (secs, nanos) = if let Some(date) = t.strip_suffix('Z').or_else(|| t.strip_suffix('z')) {
+        // YYYY-MM-DDTHH:MM:SS[.f]
+        let (day, time) = date.split_once(['T', 't', ' ']).ok_or_else(bad)?;
+        let ymd: Vec<&str> = day.split('-').collect();
+        let hms: Vec<&str> = time.split(':').collect();
+        if ymd.len() != 3 || hms.len() != 3 || ymd[0].len() != 4 || ymd[1].len() != 2 {
+            return Err(bad());
+        }
+        let num = |s: &str, lo: u64, hi: u64| -> Option<u64> {
+            let v: u64 = ((s.len() == 2 || s.len() == 4) && s.bytes().all(|b| b.is_ascii_digit()))
+                .then(|| s.parse().ok())
+                .flatten()?;
+            (lo..=hi).contains(&v).then_some(v)
+        };
+        let (y, m) = (num(ymd[0], 1970, 2199), num(ymd[1], 1, 12));
+        let (Some(y), Some(m)) = (y, m) else {
+            return Err(bad());
+        };
+        let leap = (y % 4 == 0 && y % 100 != 0) || y % 400 == 0;
+        let month_days = [
+            31,
+            if leap { 29 } else { 28 },
+            31,
+            30,
+            31,
+            30,
+            31,
+            31,
+            30,
+            31,
+            30,
+            31,
+        ];
+        let d = num(ymd[2], 1, month_days[(m - 1) as usize]).ok_or_else(bad)?;
+        let hh = num(hms[0], 0, 23).ok_or_else(bad)?;
+        let mm = num(hms[1], 0, 59).ok_or_else(bad)?;
+        let (ss, nanos) = seconds(hms[2])
+            .filter(|(s, _)| *s <= 59 && hms[2].len() >= 2)
+            .ok_or_else(bad)?;
+        // Days since 1970-01-01 (proleptic Gregorian).
+        let days_before_year = |y: u64| {
+            let p = y - 1;
+            365 * (y - 1970) + (p / 4 - p / 100 + p / 400) - (1969 / 4 - 1969 / 100 + 1969 / 400)
+        };
+        let days = days_before_year(y) + month_days[..(m - 1) as usize].iter().sum::<u64>() + d - 1;
+        (((days * 24 + hh) * 60 + mm) * 60 + ss, nanos)
+    } else {
+        seconds(t).ok_or_else(bad)?
+    };
+    if secs > START_TIME_MAX_S || (secs == START_TIME_MAX_S && nanos > 0) {
+        return Err(bad());
+    }
+    Ok(secs * 1_000_000_000 + nanos)
+}
+
 fn stamp(j: &mut Json, key: &str, s: Stamp) {
     j.key(key).begin_object();
     j.field_u64("sec", s.ns / 1_000_000_000)
@@ -735,6 +835,8 @@ pub struct McapRecorder {
     err: Option<Error>,
     /// The carved ground surface in world coordinates (empty: not carving).
     surface: Vec<[f64; 3]>,
+    /// The log time of simulated t = 0, Unix ns.
+    start_ns: u64,
 }
 
 impl std::fmt::Debug for McapRecorder {
@@ -812,6 +914,7 @@ impl McapRecorder {
             arm: *arm,
             lines,
             surface: Vec::new(),
+            start_ns: 0,
             ids,
             cols,
             seq: 0,
@@ -834,6 +937,14 @@ impl McapRecorder {
             scenario_text,
             provenance,
         )
+    }
+
+    /// Logs simulated t = 0 at `start_ns` Unix ns (default 0: the Unix
+    /// epoch), for message log times and header stamps alike; see
+    /// [`parse_start_time`].
+    pub fn starting_at(mut self, start_ns: u64) -> Self {
+        self.start_ns = start_ns;
+        self
     }
 
     /// Completes the file (summary, footer) and renames it into place; the
@@ -1058,7 +1169,7 @@ impl Recorder for McapRecorder {
         if self.err.is_some() {
             return;
         }
-        let t_ns = time_ns(r.t);
+        let t_ns = self.start_ns.saturating_add(time_ns(r.t));
         let vals = row_values(r);
         for (k, g) in GROUPS.iter().enumerate() {
             let j = &mut self.json;
@@ -1185,5 +1296,51 @@ mod tests {
         assert_eq!(time_ns(0.0), 0);
         assert_eq!(time_ns(0.001 * 3.0), 3_000_000);
         assert_eq!(time_ns(70_000.0 * 0.001), 70_000_000_000);
+    }
+
+    #[test]
+    fn start_times_parse_as_utc_and_bad_ones_name_the_key() {
+        // Expected values from Python's datetime (an independent calendar).
+        let s = |t: &str| parse_start_time("--mcap-start", t).unwrap();
+        assert_eq!(s("epoch"), 0);
+        assert_eq!(s("1970-01-01T00:00:00Z"), 0);
+        assert_eq!(s("2026-12-18T01:02:03Z"), 1_797_555_723_000_000_000);
+        assert_eq!(s("2000-02-29T23:59:59Z"), 951_868_799_000_000_000);
+        assert_eq!(s("2024-03-01T00:00:00Z"), 1_709_251_200_000_000_000);
+        assert_eq!(s("2199-12-31T23:59:59Z"), 7_258_118_399_000_000_000);
+        assert_eq!(s("2024-03-01T00:00:00.25Z"), 1_709_251_200_250_000_000);
+        assert_eq!(s("1765000000"), 1_765_000_000_000_000_000);
+        assert_eq!(s("1765000000.000000001"), 1_765_000_000_000_000_001);
+        let now = s("now");
+        assert!(now > s("2026-01-01T00:00:00Z"), "{now}");
+        for bad in [
+            "",
+            "yesterday",
+            "-5",
+            "1e9",
+            "2023-02-29T00:00:00Z",
+            "2024-13-01T00:00:00Z",
+            "2024-01-01T24:00:00Z",
+            "2024-01-01T00:60:00Z",
+            "2024-01-01T00:00:60Z",
+            "2024-01-01T00:00:00",
+            "2024-01-01T00:00:00+01:00",
+            "1969-12-31T23:59:59Z",
+            "2200-01-01T00:00:00Z",
+            "7258118400",
+            "1.0000000001",
+            "+1",
+        ] {
+            let e = parse_start_time("--mcap-start", bad)
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("--mcap-start") && e.contains("Unix seconds"),
+                "{bad}: {e}"
+            );
+        }
+        let long = "9".repeat(1000);
+        let e = parse_start_time("start", &long).unwrap_err().to_string();
+        assert!(e.len() < 400, "{e}");
     }
 }

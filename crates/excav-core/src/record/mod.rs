@@ -1,5 +1,5 @@
 //! Recorders and writers shared by the CLI and Python: the CSV columns of
-//! SPEC.md "Names", atomic files (written to a temporary name, renamed when
+//! docs/conventions.md "Names", atomic files (written to a temporary name, renamed when
 //! complete), and `.meta` provenance sidecars.
 
 use crate::error::{Error, Result};

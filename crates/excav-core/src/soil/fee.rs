@@ -41,7 +41,7 @@
 //!   One β* serves all terms: the total is minimised, not each factor (the
 //!   common shortcut, β* of N_γ alone, differs only when c, q or v matter).
 //! - (F8) `H = P sin(α+δ) + c_a d w cot α` and (F9) `V = P cos(α+δ) − c_a d w`:
-//!   the force of the blade **on the soil** (the SPEC's F_c convention), H
+//!   the force of the blade **on the soil** (the F_c convention of docs/conventions.md), H
 //!   along the cutting direction, V upward. The adhesion `c_a d w / sin α`
 //!   acts along the face, down towards the tip, apart from P (McKyes'
 //!   decomposition). V > 0: the blade lifts the soil, and the soil pulls the
@@ -120,7 +120,7 @@ const INV_GOLDEN: f64 = 0.618_033_988_749_894_8;
 /// vertical, in a loose dry sand).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FeeParams {
-    /// Blade width w, m; > 0; default 0.1 (the SPEC's Zelenin bucket).
+    /// Blade width w, m; > 0; default 0.1 (the Zelenin bucket of docs/conventions.md).
     pub width_m: f64,
     /// Rake angle α of the blade face from the horizontal, deg; in (0, 180);
     /// typical 30–90; default 90 (the bucket held vertical, at −90°).
@@ -516,7 +516,7 @@ pub fn fee_force(params: &FeeParams, depth_m: f64, speed_m_s: f64) -> Result<Fee
     Ok(fee.force(depth_m, speed_m_s))
 }
 
-/// The force the tip exerts on the soil (SPEC.md's F_c, N) in excav's frame
+/// The force the tip exerts on the soil (the F_c of docs/conventions.md, N) in excav's frame
 /// (x right, y up, digging toward −x) from an FEE force evaluated at the tip's
 /// depth and cutting speed −ρ̇_x, applied passively: (−H, V) while the tip
 /// advances (ρ̇_x < 0), zero otherwise; V zeroed when it has the strict

@@ -286,7 +286,7 @@ pub trait SoilModel {
     fn depth(&self, tip: &Vector2<f64>) -> f64;
 }
 
-/// The ratchet soil of SPEC.md, homogeneous by default, optionally layered,
+/// The ratchet soil of docs/conventions.md, homogeneous by default, optionally layered,
 /// with a rock, a random stiffness field and a carved terrain (see [`profile`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct RatchetSoil {
@@ -729,7 +729,7 @@ mod tests {
 
     #[test]
     fn zelenin_matches_spec_order_of_magnitude() {
-        // SPEC.md: a 0.1 m bucket in loose sand gives P ≈ 660 N at 15 cm.
+        // docs/conventions.md: a 0.1 m bucket in loose sand gives P ≈ 660 N at 15 cm.
         let p = Zelenin::default().cutting_force(0.15);
         assert!((p - 660.0).abs() < 0.02 * 660.0, "P = {p}");
     }

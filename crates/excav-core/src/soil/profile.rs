@@ -26,7 +26,7 @@
 //!   one made. Depth h, soil entry and S_dist use the local surface.
 //!
 //! With none of these configured the soil is the homogeneous ratchet of
-//! SPEC.md, evaluated by exactly the same arithmetic (bit for bit).
+//! docs/conventions.md, evaluated by exactly the same arithmetic (bit for bit).
 
 use crate::rng::SampleRng;
 use nalgebra::Vector2;

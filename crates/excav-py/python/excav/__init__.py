@@ -19,8 +19,10 @@ Damaren (J. Aerospace Eng. 21(1), 2008). SI units and radians throughout.
   ``Choice``, ``Const`` and ``Scale``.
 - ``Arm``: forward and inverse kinematics, Jacobian, M, C, G.
 - ``plot``: the paper's figures for a run, histograms for a sweep (matplotlib).
+- ``executors.RayExecutor``: sweeps on Ray.
+- ``Run.to_pandas()``, ``SweepResult.to_pandas()``: DataFrames.
 
-numpy, matplotlib and dask are optional.
+numpy, matplotlib, pandas, dask and ray are optional.
 """
 
 from collections.abc import Sequence as _Sequence
@@ -53,7 +55,7 @@ from ._excav import (
     builtin_scenarios,
     simulate,
 )
-from ._sweep import sweep
+from ._sweep import ProgressBar, sweep
 
 _Sequence.register(Column)
 
@@ -70,6 +72,7 @@ __all__ = [
     "LogNormal",
     "Normal",
     "ParameterError",
+    "ProgressBar",
     "Run",
     "Scale",
     "Scenario",

@@ -3,14 +3,16 @@
 from __future__ import annotations
 
 import concurrent.futures as cf
+import math
+import sys
 import time
-from typing import Any, List, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, List, Optional, Sequence, TextIO, Tuple, Union
 
 from . import _excav
 from ._dist import VaryArg, vary_specs
 from ._shards import _run_shard
 
-__all__ = ["sweep"]
+__all__ = ["ProgressBar", "sweep"]
 
 ScenarioArg = Union["_excav.Scenario", str, Any]
 
@@ -65,6 +67,52 @@ def _lanes(lanes: Union[int, str]) -> str:
     return str(lanes)
 
 
+class ProgressBar:
+    """A progress display for ``sweep(..., progress=True)``, with no
+    dependency: ``bar(done, total)`` redraws one line in place (a
+    carriage return) on a terminal or in Jupyter, and prints a line every
+    ``period`` seconds elsewhere (a log file); the count, share, rate and ETA."""
+
+    def __init__(self, stream: Optional[TextIO] = None, period: float = 5.0) -> None:
+        self.stream = stream if stream is not None else sys.stderr
+        isatty = getattr(self.stream, "isatty", None)
+        self.inplace = bool(isatty and isatty()) or "ipykernel" in sys.modules
+        self.period = 0.1 if self.inplace else period
+        self.start = time.monotonic()
+        self.last = -math.inf
+
+    def __call__(self, done: int, total: int) -> None:
+        now = time.monotonic()
+        if done < total and now - self.last < self.period:
+            return
+        self.last = now
+        el = now - self.start
+        rate = done / el if el > 0 else 0.0
+        eta = (total - done) / rate if rate > 0 else math.inf
+        frac = done / total if total else 1.0
+        eta_s = f"{eta:.0f} s" if math.isfinite(eta) else "?"
+        status = f"{100 * frac:3.0f}% {done}/{total} samples  {rate:.1f}/s  ETA {eta_s}"
+        if self.inplace:
+            bar = "#" * int(30 * frac)
+            self.stream.write(f"\r[{bar:<30}] {status} " + ("\n" if done >= total else ""))
+        else:
+            self.stream.write(f"progress: {status}  (elapsed {el:.0f} s)\n")
+        self.stream.flush()
+
+
+def _progress(progress: Any) -> Optional[Callable[[int, int], Any]]:
+    """``progress`` as a callable (done, total), or None."""
+    if progress is None or progress is False:
+        return None
+    if progress is True:
+        return ProgressBar()
+    if callable(progress):
+        return progress
+    raise _excav.ParameterError(
+        f"progress: expected True, False, None or a callable (done, total), got {progress!r}"
+    )
+
+
 def sweep(
     scenario: ScenarioArg = "paper-moving",
     *,
@@ -77,6 +125,7 @@ def sweep(
     executor: Optional[cf.Executor] = None,
     shards: Optional[int] = None,
     timeout: Optional[float] = None,
+    progress: Union[bool, Callable[[int, int], Any], None] = None,
 ) -> "_excav.SweepResult":
     """Runs every controller on the same random soils and returns a SweepResult.
 
@@ -95,12 +144,18 @@ def sweep(
       CPU has), or 1 (the scalar loop), 2, 4, 8 or 16. Digs the lane kernel
       does not cover run one at a time; the result is the same for any value.
     - ``executor``: any ``concurrent.futures.Executor`` (thread or process
-      pool, ``dask.distributed.Client.get_executor()``, a Ray adapter): the
+      pool, ``dask.distributed.Client.get_executor()``, ``excav.executors.RayExecutor()``): the
       sweep is cut into ``shards`` index ranges (default 4 per worker, or 8)
       run by ``excav._shards._run_shard`` and merged in index order — equal to
       the local sweep for any executor and shard count.
     - ``timeout``: seconds to wait for the whole sweep on an executor
       (``concurrent.futures.TimeoutError`` after it); None waits.
+
+    - ``progress``: True shows a bar on stderr (on a terminal or in Jupyter;
+      a line every 5 s elsewhere; see ``ProgressBar``), or a callable,
+      called with (samples done, total) from the calling thread as the count
+      moves (at most every 0.2 s locally; as each shard ends on an
+      executor) and once at the end. An exception it raises stops the sweep.
 
     Ctrl-C interrupts a local sweep within about a second (KeyboardInterrupt);
     on an executor it cancels the shards not yet started.
@@ -112,10 +167,11 @@ def sweep(
     if threads is not None:
         threads = _int("threads", threads, 1, 1024)
     lanes = _lanes(lanes)
+    report = _progress(progress)
     if executor is None:
         if shards is not None:
             raise _excav.ParameterError("shards: only with an executor")
-        return _excav._sweep_local(scenario, specs, names, samples, seed, threads, lanes)
+        return _excav._sweep_local(scenario, specs, names, samples, seed, threads, lanes, report)
     if not isinstance(executor, cf.Executor) and not hasattr(executor, "submit"):
         raise TypeError(f"executor: expected a concurrent.futures.Executor, got {type(executor).__name__}")
     text, canonical = _excav._sweep_plan(scenario, specs, names, samples, seed)
@@ -134,9 +190,13 @@ def sweep(
             )
         deadline = None if timeout is None else time.monotonic() + timeout
         parts = []
+        done = 0
         for f in futures:
             left = None if deadline is None else max(0.0, deadline - time.monotonic())
             parts.append(f.result(timeout=left))
+            if report is not None:
+                done += len(parts[-1])
+                report(done, samples)
     except BaseException:
         for f in futures:
             f.cancel()

@@ -1,0 +1,64 @@
+#!/usr/bin/env python3
+"""CPU time per dig-step of excav's lockstep lanes against the scalar C
+yardstick, side by side (docs/performance.md, "Lockstep lanes"): the issue's
+bar is a ratio to "the time of the scalar C", so both run here, interleaved.
+
+The C figure is `excav_ref CTRL --bench 5` (its median CPU time per control
+step of the 70 s paper-moving dig). The excav figure is the CPU time (user +
+sys, from rusage) of `excav sweep --scenario paper-moving --vary
+soil.k_x=*1 --samples N --threads 1 --lanes L`, i.e. N copies of the same dig,
+divided by N x 70,001 steps (set-up and summary included, so a little
+pessimistic for excav).
+
+    make -C benches/c && cargo build --release -p excav-cli
+    python3 benches/c/lanes_vs_c.py [--samples 48] [--rounds 3] [--lanes 1,4,8]
+"""
+
+import argparse
+import re
+import resource
+import subprocess
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+STEPS = 70_001
+
+
+def cpu_seconds(cmd: list[str]) -> tuple[float, str]:
+    """Runs cmd; its CPU time (user + sys) and standard output."""
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime), out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--samples", type=int, default=48)
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--lanes", default="1,4,8")
+    ap.add_argument("--controllers", default="pd,compliance")
+    ap.add_argument("--excav", default=str(HERE.parents[1] / "target/release/excav"))
+    ap.add_argument("--c", default=str(HERE / "excav_ref"))
+    a = ap.parse_args()
+    lanes = a.lanes.split(",")
+    print("| round | controller | scalar C | " + " | ".join(f"excav --lanes {n}" for n in lanes) + " |")
+    print("|---|---|---|" + "---|" * len(lanes))
+    for r in range(a.rounds):
+        for ctrl in a.controllers.split(","):
+            _, out = cpu_seconds([a.c, ctrl, "--bench", "5"])
+            c = float(re.search(r"cpu time median ([0-9.]+)", out).group(1))
+            cells = []
+            for n in lanes:
+                t, _ = cpu_seconds([
+                    a.excav, "sweep", "--scenario", "paper-moving", "--vary", "soil.k_x=*1",
+                    "--samples", str(a.samples), "--controllers", ctrl, "--threads", "1",
+                    "--lanes", n,
+                ])
+                ns = t / (a.samples * STEPS) * 1e9
+                cells.append(f"{ns:.1f} ns ({ns / c:.3f}×)")
+            print(f"| {r + 1} | {ctrl} | {c:.1f} ns | " + " | ".join(cells) + " |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
