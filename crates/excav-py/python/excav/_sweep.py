@@ -6,7 +6,7 @@ import concurrent.futures as cf
 import math
 import sys
 import time
-from typing import Any, Callable, List, Optional, Sequence, TextIO, Tuple, Union
+from typing import Any, Callable, List, Optional, Sequence, TextIO, Tuple, Union, cast
 
 from . import _excav
 from ._dist import VaryArg, vary_specs
@@ -107,7 +107,7 @@ def _progress(progress: Any) -> Optional[Callable[[int, int], Any]]:
     if progress is True:
         return ProgressBar()
     if callable(progress):
-        return progress
+        return cast(Callable[[int, int], Any], progress)
     raise _excav.ParameterError(
         f"progress: expected True, False, None or a callable (done, total), got {progress!r}"
     )

@@ -60,7 +60,7 @@ class RayExecutor(cf.Executor):
 
     max_workers = _max_workers
 
-    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> cf.Future:
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> "cf.Future[Any]":
         with self._lock:
             if self._shut:
                 raise RuntimeError("cannot submit after shutdown")
@@ -77,7 +77,7 @@ class RayExecutor(cf.Executor):
         fut = ref.future()
         ray = self._ray
 
-        def on_done(f: cf.Future) -> None:
+        def on_done(f: "cf.Future[Any]") -> None:
             if f.cancelled():  # a cancelled future: stop the task too
                 try:
                     ray.cancel(ref)

@@ -48,7 +48,10 @@ __all__ = [
     "sweep_figure",
 ]
 
-Runs = Union["Run", Mapping[str, "Run"]]
+#: A run to plot: a Run, or a CSV read back with ``from_csv``.
+RunLike = Union["Run", "CsvRun"]
+#: One run, or several by label.
+Runs = Union[RunLike, Mapping[str, RunLike]]
 
 # Units and scale for metric axes.
 _UNITS: Dict[str, Tuple[str, float]] = {
@@ -84,8 +87,10 @@ def _axes(ax: Any) -> Any:
     return _pyplot().subplots()[1]
 
 
-def _runs(runs: Runs) -> Dict[str, "Run"]:
-    if isinstance(runs, Mapping) and not isinstance(runs, CsvRun):
+def _runs(runs: Runs) -> Dict[str, RunLike]:
+    if isinstance(runs, CsvRun):
+        return {runs.controller: runs}
+    if isinstance(runs, Mapping):
         return dict(runs)
     return {runs.controller: runs}
 
