@@ -1087,17 +1087,10 @@ fn closed_stdout_exits_quietly() {
 
 #[test]
 fn external_controller_is_refused_with_a_pointer_to_python() {
-    let dir = std::env::temp_dir().join(format!("excav-ext-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let csv = dir.join("x.csv");
+    let dir = TempDir::new("external");
+    let csv = dir.arg("x.csv");
     // From the flag, and from a scenario file's control.controller.
-    let flag = excav(&[
-        "run",
-        "--controller",
-        "external",
-        "--csv",
-        csv.to_str().unwrap(),
-    ]);
+    let flag = excav(&["run", "--controller", "external", "--csv", &csv]);
     assert_eq!(flag.code, 2, "{}", flag.stderr);
     assert!(flag.stderr.contains("--controller") && flag.stderr.contains("external"));
     assert!(
@@ -1105,16 +1098,15 @@ fn external_controller_is_refused_with_a_pointer_to_python() {
         "{}",
         flag.stderr
     );
-    let file = dir.join("ext.scenario");
+    let file = dir.arg("ext.scenario");
     std::fs::write(&file, "control.controller = external\n").unwrap();
-    let from_file = excav(&["run", "--scenario", file.to_str().unwrap()]);
+    let from_file = excav(&["run", "--scenario", &file]);
     assert_eq!(from_file.code, 2, "{}", from_file.stderr);
     assert!(
         from_file.stderr.contains("control.controller"),
         "{}",
         from_file.stderr
     );
-    // Nothing was written.
-    assert!(!csv.exists() && !dir.join("x.csv.meta").exists());
-    let _ = std::fs::remove_dir_all(&dir);
+    // Nothing was written: the scenario file is all there is.
+    assert_eq!(dir.entries(), ["ext.scenario"]);
 }

@@ -158,8 +158,7 @@ pub struct Batch<const W: usize> {
     beta2: [Lanes<W>; 2],
     decay: Lanes<W>,
     rate_gain: Lanes<W>,
-    /// The adaptive law of each lane, and per lane.
-    laws: [AdaptiveLaw<f64>; W],
+    /// The adaptive law, per lane.
     law: AdaptiveLaw<Lanes<W>>,
     m_decay: Lanes<W>,
     m_rate_gain: Lanes<W>,
@@ -230,7 +229,6 @@ impl<const W: usize> Batch<W> {
             beta2: [z; 2],
             decay: z,
             rate_gain: z,
-            laws: [AdaptiveLaw::default(); W],
             law: AdaptiveLaw::default(),
             m_decay: z,
             m_rate_gain: z,
@@ -328,7 +326,7 @@ impl<const W: usize> Batch<W> {
         set2(&mut self.phi_sc, [sim.phi_sc.0, sim.phi_sc.1]);
         let cfg = &sim.cfg;
         set(&mut self.elbow, cfg.elbow.sign());
-        set(&mut self.path_end, cfg.path_duration + 1e-9 * cfg.dt);
+        set(&mut self.path_end, cfg.path_end());
         set(&mut self.dt, cfg.dt);
         set(&mut self.h, cfg.dt / cfg.substeps as f64);
         set(&mut self.n_steps, cfg.n_steps as f64);
@@ -351,17 +349,8 @@ impl<const W: usize> Batch<W> {
                 set(&mut self.decay, a.filter.decay);
                 set(&mut self.rate_gain, a.filter.rate_gain);
                 set2(&mut self.fhat, a.filter.fhat.into());
-                self.laws[i] = a.law;
-                self.law = AdaptiveLaw::from_fn(|j| self.laws[j]);
-                let (st, ls) = (&mut self.adapt, &a.state);
-                set2(&mut st.e_prev, ls.e_prev);
-                set(&mut st.started, ls.started);
-                set2(&mut st.int_d, ls.int_d);
-                set2(&mut st.int_p, ls.int_p);
-                set2(&mut st.int_v, ls.int_v);
-                for g in 0..3 {
-                    set2(&mut st.gains[g], ls.gains[g]);
-                }
+                self.law.set_lane(i, &a.law);
+                self.adapt.set_lane(i, &a.state);
                 &a.pd
             }
             AnyController::External(_) => unreachable!("lane_kernel_covers excludes external"),

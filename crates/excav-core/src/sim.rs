@@ -67,6 +67,14 @@ pub struct SimConfig {
     pub sensor: SensorParams,
 }
 
+impl SimConfig {
+    /// The last time inside the path phase of the metrics, s: the path's
+    /// duration, with a margin of 1e-9 dt for the rounding of k·dt.
+    pub(crate) fn path_end(&self) -> f64 {
+        self.path_duration + 1e-9 * self.dt
+    }
+}
+
 /// One control step as the loop hands it out (the columns of docs/conventions.md "Names").
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct StepRecord {
@@ -958,7 +966,7 @@ impl Simulator {
         r.in_soil = self.soil.in_soil();
         r.failures = self.soil.failures();
         let (fhat, _) = self.metric_filter.update(&force);
-        let in_path = t <= self.cfg.path_duration + 1e-9 * self.cfg.dt;
+        let in_path = t <= self.cfg.path_end();
         self.acc.observe(
             t,
             in_path,

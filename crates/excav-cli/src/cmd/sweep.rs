@@ -84,11 +84,14 @@ struct Progress {
 
 impl Progress {
     fn new(quiet: bool, forced: bool, terminal: bool, total: u64) -> Self {
-        let mode = match (quiet, terminal, forced) {
-            (true, _, _) => ProgressMode::Off,
-            (false, true, _) => ProgressMode::Bar,
-            (false, false, true) => ProgressMode::Lines,
-            (false, false, false) => ProgressMode::Off,
+        let mode = if quiet {
+            ProgressMode::Off
+        } else if terminal {
+            ProgressMode::Bar
+        } else if forced {
+            ProgressMode::Lines
+        } else {
+            ProgressMode::Off
         };
         Progress {
             mode,

@@ -214,33 +214,48 @@ impl<T: Real> AdaptiveState<T> {
             gains: [[law.d0; 2], [law.kp0; 2], [law.kv0; 2]],
         }
     }
+
+    /// Sets lane `i` to the state `st`.
+    pub fn set_lane(&mut self, i: usize, st: &AdaptiveState<f64>) {
+        let s2 = |x: &mut [T; 2], v: [f64; 2]| {
+            x[0].set_lane(i, v[0]);
+            x[1].set_lane(i, v[1]);
+        };
+        s2(&mut self.e_prev, st.e_prev);
+        self.started.set_lane(i, st.started);
+        s2(&mut self.int_d, st.int_d);
+        s2(&mut self.int_p, st.int_p);
+        s2(&mut self.int_v, st.int_v);
+        for (g, v) in self.gains.iter_mut().zip(st.gains) {
+            s2(g, v);
+        }
+    }
 }
 
 impl<T: Real> AdaptiveLaw<T> {
-    /// Lane i from the law `f(i)`.
-    pub fn from_fn(f: impl Fn(usize) -> AdaptiveLaw<f64>) -> Self {
-        let l = |g: &dyn Fn(&AdaptiveLaw<f64>) -> f64| T::from_fn(|i| g(&f(i)));
-        AdaptiveLaw {
-            c_d: [l(&|p| p.c_d[0]), l(&|p| p.c_d[1])],
-            w_p: l(&|p| p.w_p),
-            w_v: l(&|p| p.w_v),
-            delta1: l(&|p| p.delta1),
-            delta2: l(&|p| p.delta2),
-            a1: l(&|p| p.a1),
-            a2: l(&|p| p.a2),
-            b1: l(&|p| p.b1),
-            b2: l(&|p| p.b2),
-            d0: l(&|p| p.d0),
-            kp0: l(&|p| p.kp0),
-            kv0: l(&|p| p.kv0),
-            leak: l(&|p| p.leak),
-            kp_max: l(&|p| p.kp_max),
-            kv_max: l(&|p| p.kv_max),
-            xf_max: l(&|p| p.xf_max),
-            f_min: l(&|p| p.f_min),
-            adapt: l(&|p| p.adapt),
-            dt: l(&|p| p.dt),
-        }
+    /// Sets lane `i` to the law `p`.
+    pub fn set_lane(&mut self, i: usize, p: &AdaptiveLaw<f64>) {
+        let s = |x: &mut T, v: f64| x.set_lane(i, v);
+        s(&mut self.c_d[0], p.c_d[0]);
+        s(&mut self.c_d[1], p.c_d[1]);
+        s(&mut self.w_p, p.w_p);
+        s(&mut self.w_v, p.w_v);
+        s(&mut self.delta1, p.delta1);
+        s(&mut self.delta2, p.delta2);
+        s(&mut self.a1, p.a1);
+        s(&mut self.a2, p.a2);
+        s(&mut self.b1, p.b1);
+        s(&mut self.b2, p.b2);
+        s(&mut self.d0, p.d0);
+        s(&mut self.kp0, p.kp0);
+        s(&mut self.kv0, p.kv0);
+        s(&mut self.leak, p.leak);
+        s(&mut self.kp_max, p.kp_max);
+        s(&mut self.kv_max, p.kv_max);
+        s(&mut self.xf_max, p.xf_max);
+        s(&mut self.f_min, p.f_min);
+        s(&mut self.adapt, p.adapt);
+        s(&mut self.dt, p.dt);
     }
 
     /// One step of the law, per lane: from the filtered force `fhat` (N)

@@ -585,16 +585,14 @@ pub fn parse_start_time(key: &str, text: &str) -> Result<u64> {
         if ymd.len() != 3 || hms.len() != 3 || ymd[0].len() != 4 || ymd[1].len() != 2 {
             return Err(bad());
         }
+        // A field of 2 or 4 digits within lo..=hi.
         let num = |s: &str, lo: u64, hi: u64| -> Option<u64> {
-            let v: u64 = ((s.len() == 2 || s.len() == 4) && s.bytes().all(|b| b.is_ascii_digit()))
-                .then(|| s.parse().ok())
-                .flatten()?;
+            let digits = matches!(s.len(), 2 | 4) && s.bytes().all(|b| b.is_ascii_digit());
+            let v: u64 = s.parse().ok().filter(|_| digits)?;
             (lo..=hi).contains(&v).then_some(v)
         };
-        let (y, m) = (num(ymd[0], 1970, 2199), num(ymd[1], 1, 12));
-        let (Some(y), Some(m)) = (y, m) else {
-            return Err(bad());
-        };
+        let y = num(ymd[0], 1970, 2199).ok_or_else(bad)?;
+        let m = num(ymd[1], 1, 12).ok_or_else(bad)?;
         let leap = (y % 4 == 0 && y % 100 != 0) || y % 400 == 0;
         let month_days = [
             31,

@@ -16,7 +16,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import inspect
 import threading
-from typing import Any, Callable, Dict, List, Optional
+from typing import Any, Callable, Dict, Optional, Set
 
 __all__ = ["RayExecutor"]
 
@@ -45,7 +45,9 @@ class RayExecutor(cf.Executor):
         self._ray = ray
         self._options: Dict[str, Any] = {"num_cpus": 1, **remote_options}
         self._remote: Dict[Callable[..., Any], Any] = {}
-        self._refs: List[Any] = []
+        # The tasks not yet done (a done one is dropped, so that its result
+        # is not pinned in Ray's object store for the executor's lifetime).
+        self._pending: Set[Any] = set()
         self._lock = threading.Lock()
         self._shut = False
 
@@ -73,11 +75,13 @@ class RayExecutor(cf.Executor):
                 remote = self._ray.remote(**self._options)(fn)
                 self._remote[fn] = remote
             ref = remote.remote(*args, **kwargs)
-            self._refs.append(ref)
+            self._pending.add(ref)
         fut = ref.future()
         ray = self._ray
 
         def on_done(f: "cf.Future[Any]") -> None:
+            with self._lock:
+                self._pending.discard(ref)
             if f.cancelled():  # a cancelled future: stop the task too
                 try:
                     ray.cancel(ref)
@@ -90,7 +94,7 @@ class RayExecutor(cf.Executor):
     def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
         with self._lock:
             self._shut = True
-            refs, self._refs = self._refs, []
+            refs, self._pending = list(self._pending), set()
         if cancel_futures:
             for ref in refs:
                 try:

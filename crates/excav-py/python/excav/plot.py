@@ -28,6 +28,8 @@ import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
+from . import _excav
+
 if TYPE_CHECKING:
     from ._excav import Run, SweepResult
 
@@ -300,7 +302,7 @@ class CsvRun(_abc.Mapping):  # type: ignore[type-arg]
     ``excav paper --csv-dir``, ``Run.write_csv``): its columns by name (numpy
     arrays when numpy is there, else lists of floats), ``columns``,
     ``controller`` and ``scenario_text`` from the ``.meta`` sidecar when it is
-    beside the file. Every plot function takes it where it takes a Run."""
+    beside the file (read as a scenario, as ``--scenario FILE.meta`` does). Every plot function takes it where it takes a Run."""
 
     def __init__(self, path: Union[str, "os.PathLike[str]"]) -> None:
         import csv
@@ -325,14 +327,11 @@ class CsvRun(_abc.Mapping):  # type: ignore[type-arg]
             self._cols = dict(zip(header, cols))
         self.columns: List[str] = header
         meta = Path(str(self.path) + ".meta")
-        self.scenario_text: Optional[str] = meta.read_text() if meta.exists() else None
+        self.scenario_text: Optional[str] = None
         self.controller = self.path.stem
-        for line in (self.scenario_text or "").splitlines():
-            key, _, value = line.partition("=")
-            if key.strip() in ("meta.controller", "control.controller"):
-                self.controller = value.split("#")[0].strip()
-                if key.strip() == "meta.controller":
-                    break
+        if meta.exists():
+            self.scenario_text = meta.read_text()
+            self.controller = str(_excav.Scenario.from_file(meta).get("control.controller"))
 
     def __getitem__(self, name: str) -> Any:
         try:
@@ -446,8 +445,6 @@ def paper_figures(
     compliance; a record every ``every`` control steps), or read from the
     CSVs of ``excav paper --csv-dir DIR`` with ``csv_dir=DIR`` (no
     re-simulation)."""
-    from . import _excav
-
     plt = _pyplot()
     if format not in ("pdf", "svg", "png"):
         raise ValueError(f"format: expected \"pdf\", \"svg\" or \"png\", got {format!r}")
