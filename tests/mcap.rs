@@ -274,7 +274,11 @@ fn unfinished_recorder_leaves_no_file() {
     for _ in 0..100 {
         rec.record(sim.step().unwrap());
     }
-    assert_eq!(dir.files().len(), 1, "the temporary while writing");
+    assert_eq!(
+        dir.files(),
+        ["never.mcap.partial"],
+        "the partial log while writing"
+    );
     assert!(!path.exists());
     drop(rec);
     assert!(dir.files().is_empty(), "{:?}", dir.files());
@@ -298,4 +302,79 @@ fn non_finite_value_fails_finish_and_leaves_no_file() {
         "{err}"
     );
     assert!(dir.files().is_empty(), "{:?}", dir.files());
+}
+
+/// Every message of an MCAP byte buffer as (topic, log time, data).
+fn messages(bytes: &[u8]) -> Vec<(String, u64, Vec<u8>)> {
+    mcap::MessageStream::new(bytes)
+        .unwrap()
+        .map(|m| {
+            let m = m.unwrap();
+            (m.channel.topic.clone(), m.log_time, m.data.to_vec())
+        })
+        .collect()
+}
+
+#[test]
+fn recover_keeps_every_complete_chunk_of_a_killed_log() {
+    let dir = TempDir::new("recover");
+    let sc = short_dig(ControllerKind::Compliance);
+    let (_, whole_path) = record_both(&sc, 1, &dir.0);
+    let whole = messages(&std::fs::read(&whole_path).unwrap());
+    // The same run, stopped before its summary: what an interrupted run keeps.
+    let mut sim = sc.build().unwrap();
+    let path = dir.0.join("cut.mcap");
+    let provenance = [("command", "excav run --mcap cut.mcap".to_owned())];
+    let mut rec = McapRecorder::for_simulator(&path, &sim, &sc.to_text(), &provenance).unwrap();
+    sim.run(1, &mut rec).unwrap();
+    let partial = rec.keep_partial().unwrap();
+    assert_eq!(partial, dir.0.join("cut.mcap.partial"));
+    assert!(!path.exists());
+    let bytes = std::fs::read(&partial).unwrap();
+    assert!(
+        !matches!(mcap::Summary::read(&bytes), Ok(Some(_))),
+        "a partial log has no summary"
+    );
+    // Cut it as a kill would, at several points; each recovery is a valid,
+    // indexed MCAP holding a prefix of the run's messages (its whole
+    // chunks), with the provenance.
+    let mut counts = Vec::new();
+    for cut in [bytes.len(), bytes.len() * 3 / 4, bytes.len() / 2, 200] {
+        let cut_path = dir.0.join("killed.mcap.partial");
+        std::fs::write(&cut_path, &bytes[..cut]).unwrap();
+        let out = dir.0.join("fixed.mcap");
+        let got = excav::record::mcap::recover(&cut_path, &out).unwrap();
+        let fixed = std::fs::read(&out).unwrap();
+        let summary = mcap::Summary::read(&fixed).unwrap().expect("a summary");
+        assert_eq!(summary.stats.unwrap().message_count, got.messages);
+        if got.messages > 0 {
+            assert_eq!(summary.channels.len(), CHANNELS.len());
+        }
+        let back = messages(&fixed);
+        assert_eq!(back.len() as u64, got.messages);
+        assert_eq!(
+            back[..],
+            whole[..back.len()],
+            "a prefix of the run, cut {cut}"
+        );
+        if cut > 1000 {
+            assert_eq!(got.metadata, 1, "the provenance survives");
+        }
+        if cut == bytes.len() {
+            assert_eq!(back.len(), whole.len(), "a flushed partial loses nothing");
+        } else {
+            assert!(got.truncated);
+            assert!(back.len() < whole.len());
+        }
+        counts.push(back.len());
+    }
+    assert!(
+        counts.windows(2).all(|w| w[0] >= w[1]) && counts[1] > counts[2] && counts[2] > 0,
+        "{counts:?}"
+    );
+    let not_mcap = dir.0.join("text.mcap");
+    std::fs::write(&not_mcap, "hello").unwrap();
+    let e = excav::record::mcap::recover(&not_mcap, &dir.0.join("o.mcap")).unwrap_err();
+    assert!(e.to_string().contains("not an MCAP"), "{e}");
+    assert!(!dir.0.join("o.mcap").exists());
 }

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
+import threading
 from pathlib import Path
-from typing import List
+from typing import Iterator, List
 
 import pytest
 
@@ -69,3 +71,17 @@ def short_sets() -> List[str]:
     for k, v in SHORT.items():
         out += ["--set", f"{k}={v}"]
     return out
+
+
+@pytest.fixture
+def sigint_default() -> Iterator[None]:
+    """Python's own SIGINT handler (KeyboardInterrupt) for the test, whatever
+    this process inherited: where SIGINT is ignored (a background job) a test
+    that sends it would otherwise wait for ever."""
+    if threading.current_thread() is not threading.main_thread():
+        pytest.skip("signals reach the main thread only")
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)

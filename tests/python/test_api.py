@@ -715,7 +715,7 @@ def _sigint_soon() -> dict:
     return fired
 
 
-def test_ctrl_c_interrupts_a_long_sweep_within_a_second(short):
+def test_ctrl_c_interrupts_a_long_sweep_within_a_second(short, sigint_default):
     fired = _sigint_soon()
     with pytest.raises(KeyboardInterrupt):
         excav.sweep(short, samples=1_000_000, seed=1, threads=2)
@@ -723,7 +723,7 @@ def test_ctrl_c_interrupts_a_long_sweep_within_a_second(short):
     assert late < 1.5, f"KeyboardInterrupt came {late:.2f} s after SIGINT"
 
 
-def test_ctrl_c_interrupts_long_stepping(short):
+def test_ctrl_c_interrupts_long_stepping(short, sigint_default):
     sim = excav.Simulator(short.with_({"path.duration": 1e5}), controller="pd")
     fired = _sigint_soon()
     with pytest.raises(KeyboardInterrupt):

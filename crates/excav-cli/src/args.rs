@@ -29,6 +29,13 @@ pub enum Command {
     Paper(PaperArgs),
     /// `excav sweep`.
     Sweep(crate::sweep_args::SweepArgs),
+    /// `excav mcap recover IN OUT`.
+    McapRecover {
+        /// The interrupted log (usually `NAME.mcap.partial`).
+        input: PathBuf,
+        /// The valid MCAP to write.
+        output: PathBuf,
+    },
 }
 
 /// Arguments of `excav paper`.
@@ -82,6 +89,7 @@ Commands:
   sweep      Monte Carlo soil sweep: paired PD vs compliance summary (the main job)
   paper      reproduce the paper's cases and check its claims, in one table
   scenario   list the built-in scenarios, or show every parameter of one
+  mcap       `mcap recover IN OUT`: a valid MCAP from the log of a killed run
   help       show this help, or `excav help <COMMAND>`
 
 Options:
@@ -101,13 +109,17 @@ Options:
   --controller NAME      pd | compliance | adaptive | external  [default: the scenario's
                          control.controller, compliance for the built-ins]
   --set KEY=VALUE        override one parameter (repeatable; keys: `excav scenario show`)
-  --csv PATH             write one row per --every control steps, and PATH.meta (provenance)
+  --csv PATH             write one row per --every control steps, and PATH.meta (provenance);
+                         both appear whole when the run ends, or not at all (a stream
+                         such as /dev/stdout is written as it goes, without .meta)
   --every N              CSV row every N control steps  [default: 1]
                          (a .meta file given as --scenario supplies its meta.every)
   --mcap PATH            write an MCAP log for Foxglove: joints, tip, soil, controller
                          (flat JSON, e.g. /tip.depth_err), /tf frames and a /scene of the
                          arm, bucket, ground, desired path and set point; provenance as
-                         metadata; log time = --mcap-start + simulated time
+                         metadata; log time = --mcap-start + simulated time. Written
+                         to PATH.partial and renamed when the run ends; a run stopped
+                         early keeps PATH.partial (`excav mcap recover` repairs it)
   --mcap-every N         MCAP messages every N control steps  [default: 10, i.e. 100 Hz
                          at sim.dt = 1 ms]
   --mcap-start TIME      the log time of t = 0: epoch, now, Unix seconds or a UTC time
@@ -138,6 +150,19 @@ Options:
   --set KEY=VALUE   override a parameter in every case (repeatable)
   -h, --help        show this help";
 
+/// `excav mcap --help`.
+pub const MCAP_HELP: &str = "\
+excav mcap — repair MCAP logs
+
+Usage: excav mcap recover IN OUT
+
+`recover` writes OUT, a valid MCAP (summary and indexes included) holding
+every schema, channel, provenance record and message of IN up to the first
+record that cannot be read. A run interrupted or killed while writing
+`--mcap NAME.mcap` leaves `NAME.mcap.partial`, complete up to its last chunk
+(chunks end every simulated second): `excav mcap recover NAME.mcap.partial
+NAME.mcap` makes it a log Foxglove and the mcap tools open.";
+
 /// `excav scenario --help`.
 pub const SCENARIO_HELP: &str = "\
 excav scenario — the built-in scenarios and their parameters
@@ -147,6 +172,12 @@ Usage: excav scenario list
 
 `show` prints every parameter as `key = value` lines with units in comments;
 that text is a scenario file (`--scenario FILE` reads it back).";
+
+/// `s` quoted, cut to a sane length (`excav_core::error::cut`): how a usage
+/// error echoes what the user typed.
+pub(crate) fn echo(s: &str) -> String {
+    format!("{:?}", excav_core::error::cut(s))
+}
 
 pub(crate) fn usage(message: impl Into<String>, help: &'static str) -> Usage {
     Usage {
@@ -187,7 +218,10 @@ impl Tokens {
 pub(crate) fn parse_set(v: &str, help: &'static str) -> Result<(String, String), Usage> {
     match v.split_once('=') {
         Some((k, val)) if !k.trim().is_empty() => Ok((k.trim().to_owned(), val.trim().to_owned())),
-        _ => Err(usage(format!("--set expects KEY=VALUE, found {v:?}"), help)),
+        _ => Err(usage(
+            format!("--set expects KEY=VALUE, found {}", echo(v)),
+            help,
+        )),
     }
 }
 
@@ -195,7 +229,7 @@ pub(crate) fn parse_u64_min1(flag: &str, v: &str, help: &'static str) -> Result<
     match v.parse::<u64>() {
         Ok(n) if n >= 1 => Ok(n),
         _ => Err(usage(
-            format!("{flag} {v:?}: expected an integer >= 1"),
+            format!("{flag} {}: expected an integer >= 1", echo(v)),
             help,
         )),
     }
@@ -217,13 +251,41 @@ pub fn parse(args: Vec<String>) -> Result<Command, Usage> {
             Some("scenario") => Ok(Command::Help(SCENARIO_HELP)),
             Some("paper") => Ok(Command::Help(PAPER_HELP)),
             Some("sweep") => Ok(Command::Help(crate::sweep_args::SWEEP_HELP)),
-            Some(other) => Err(usage(format!("unknown command {other:?}"), HELP)),
+            Some("mcap") => Ok(Command::Help(MCAP_HELP)),
+            Some(other) => Err(usage(format!("unknown command {}", echo(other)), HELP)),
         },
         "run" => parse_run(rest),
         "scenario" => parse_scenario(rest),
         "paper" => parse_paper(rest),
         "sweep" => crate::sweep_args::parse(rest),
-        other => Err(usage(format!("unknown command {other:?}"), HELP)),
+        "mcap" => parse_mcap(rest),
+        other => Err(usage(format!("unknown command {}", echo(other)), HELP)),
+    }
+}
+
+fn parse_mcap(rest: Vec<String>) -> Result<Command, Usage> {
+    let help = MCAP_HELP;
+    if rest.iter().any(|a| a == "-h" || a == "--help") {
+        return Ok(Command::Help(help));
+    }
+    match rest.as_slice() {
+        [verb, input, output]
+            if verb == "recover" && !input.starts_with('-') && !output.starts_with('-') =>
+        {
+            Ok(Command::McapRecover {
+                input: PathBuf::from(input),
+                output: PathBuf::from(output),
+            })
+        }
+        [verb, ..] if verb == "recover" => Err(usage(
+            "mcap recover takes two paths: IN (the interrupted log) and OUT",
+            help,
+        )),
+        [] => Err(usage("mcap needs a verb: recover", help)),
+        [verb, ..] => Err(usage(
+            format!("unknown mcap verb {}: expected recover", echo(verb)),
+            help,
+        )),
     }
 }
 
@@ -257,8 +319,13 @@ fn parse_run(rest: Vec<String>) -> Result<Command, Usage> {
             "--mcap" => mcap = Some(PathBuf::from(t.value(&flag, inline)?)),
             "--mcap-every" => mcap_every = parse_u64_min1(&flag, &t.value(&flag, inline)?, help)?,
             "--mcap-start" => mcap_start = t.value(&flag, inline)?,
-            f if f.starts_with('-') => return Err(usage(format!("unknown option {f}"), help)),
-            p => return Err(usage(format!("unexpected argument {p:?}"), help)),
+            f if f.starts_with('-') => {
+                return Err(usage(
+                    format!("unknown option {}", excav_core::error::cut(f)),
+                    help,
+                ));
+            }
+            p => return Err(usage(format!("unexpected argument {}", echo(p)), help)),
         }
     }
     if mcap.is_some() && mcap == csv {
@@ -295,8 +362,13 @@ fn parse_paper(rest: Vec<String>) -> Result<Command, Usage> {
             }
             "--csv-dir" => a.csv_dir = Some(PathBuf::from(t.value(&flag, inline)?)),
             "--every" => a.every = parse_u64_min1(&flag, &t.value(&flag, inline)?, help)?,
-            f if f.starts_with('-') => return Err(usage(format!("unknown option {f}"), help)),
-            p => return Err(usage(format!("unexpected argument {p:?}"), help)),
+            f if f.starts_with('-') => {
+                return Err(usage(
+                    format!("unknown option {}", excav_core::error::cut(f)),
+                    help,
+                ));
+            }
+            p => return Err(usage(format!("unexpected argument {}", echo(p)), help)),
         }
     }
     Ok(Command::Paper(a))
@@ -318,10 +390,15 @@ fn parse_scenario(rest: Vec<String>) -> Result<Command, Usage> {
                 let v = t.value(&flag, inline)?;
                 sets.push(parse_set(&v, help)?);
             }
-            f if f.starts_with('-') => return Err(usage(format!("unknown option {f}"), help)),
+            f if f.starts_with('-') => {
+                return Err(usage(
+                    format!("unknown option {}", excav_core::error::cut(f)),
+                    help,
+                ));
+            }
             p if sub.is_none() => sub = Some(p.to_owned()),
             p if target.is_none() => target = Some(p.to_owned()),
-            p => return Err(usage(format!("unexpected argument {p:?}"), help)),
+            p => return Err(usage(format!("unexpected argument {}", echo(p)), help)),
         }
     }
     match sub.as_deref() {
@@ -332,7 +409,7 @@ fn parse_scenario(rest: Vec<String>) -> Result<Command, Usage> {
             None => Err(usage("`scenario show` needs a NAME or FILE", help)),
         },
         Some(other) => Err(usage(
-            format!("unknown scenario subcommand {other:?}"),
+            format!("unknown scenario subcommand {}", echo(other)),
             help,
         )),
         None => Err(usage("`scenario` needs `list` or `show`", help)),

@@ -5,10 +5,7 @@
 
 #![forbid(unsafe_code)]
 
-mod args;
-mod cmd;
-mod sweep_args;
-
+use excav_cli::{args, cmd};
 use std::process::ExitCode;
 
 fn main() -> ExitCode {

@@ -1,6 +1,6 @@
 //! Parsing of `excav sweep`.
 
-use crate::args::{Command, Tokens, Usage, parse_set, parse_u64_min1, usage};
+use crate::args::{Command, Tokens, Usage, echo, parse_set, parse_u64_min1, usage};
 use std::path::PathBuf;
 
 /// `excav sweep --help`.
@@ -36,7 +36,13 @@ Options:
   --range START..END     compute only samples START..END-1 (a shard; shards in order
                          concatenate to the whole CSV)  [default: 0..samples]
   --csv FILE.csv         long-form rows (sample, controller, drawn parameters, metrics,
-                         status, error), streamed in sample order, and FILE.csv.meta
+                         status, error), streamed in sample order to FILE.csv.partial
+                         (flushed every 2 s) and renamed FILE.csv when complete, with
+                         FILE.csv.meta; an interrupted or killed sweep keeps the partial
+  --resume               continue the interrupted sweep of --csv FILE.csv from the last
+                         complete sample of FILE.csv.partial (the same arguments are
+                         required; the finished file is the same bytes as one
+                         uninterrupted sweep)
   --by KEY               also summarise per drawn value of KEY (a varied key; best with
                          choice(...)), e.g. the depth error as a function of sensor noise
   --set KEY=VALUE        override a base-scenario parameter (repeatable)
@@ -75,12 +81,17 @@ pub struct SweepArgs {
     pub progress: bool,
     /// `--by KEY`: group the summary by this varied key's drawn value.
     pub by: Option<String>,
+    /// `--resume`: continue the sweep in `--csv`'s partial file.
+    pub resume: bool,
 }
 
 fn parse_range(v: &str, help: &'static str) -> Result<(u64, u64), Usage> {
     let bad = || {
         usage(
-            format!("--range {v:?}: expected START..END with integers START < END"),
+            format!(
+                "--range {}: expected START..END with integers START < END",
+                echo(v)
+            ),
             help,
         )
     };
@@ -114,12 +125,14 @@ pub fn parse(rest: Vec<String>) -> Result<Command, Usage> {
         quiet: false,
         progress: false,
         by: None,
+        resume: false,
     };
     while let Some((flag, inline)) = t.next_item() {
         match flag.as_str() {
             "-h" | "--help" => return Ok(Command::Help(help)),
             "-q" | "--quiet" => a.quiet = true,
             "--progress" => a.progress = true,
+            "--resume" => a.resume = true,
             "--scenario" => a.scenario = t.value(&flag, inline)?,
             "--set" => {
                 let v = t.value(&flag, inline)?;
@@ -136,7 +149,10 @@ pub fn parse(rest: Vec<String>) -> Result<Command, Usage> {
             "--seed" => {
                 let v = t.value(&flag, inline)?;
                 a.seed = v.parse().map_err(|_| {
-                    usage(format!("--seed {v:?}: expected an integer 0..2^64"), help)
+                    usage(
+                        format!("--seed {}: expected an integer 0..2^64", echo(&v)),
+                        help,
+                    )
                 })?;
             }
             "--threads" => {
@@ -152,9 +168,20 @@ pub fn parse(rest: Vec<String>) -> Result<Command, Usage> {
             "--range" => a.range = Some(parse_range(&t.value(&flag, inline)?, help)?),
             "--csv" => a.csv = Some(PathBuf::from(t.value(&flag, inline)?)),
             "--by" => a.by = Some(t.value(&flag, inline)?),
-            f if f.starts_with('-') => return Err(usage(format!("unknown option {f}"), help)),
-            p => return Err(usage(format!("unexpected argument {p:?}"), help)),
+            f if f.starts_with('-') => {
+                return Err(usage(
+                    format!("unknown option {}", excav_core::error::cut(f)),
+                    help,
+                ));
+            }
+            p => return Err(usage(format!("unexpected argument {}", echo(p)), help)),
         }
+    }
+    if a.resume && a.csv.is_none() {
+        return Err(usage(
+            "--resume continues the partial file of --csv FILE.csv: give the same --csv",
+            help,
+        ));
     }
     Ok(Command::Sweep(a))
 }

@@ -4,26 +4,11 @@
 //! Philox4x32-10 stream); a diverging sample is recorded with its reason and
 //! the sweep goes on; bad input exits 2 naming the problem.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
-struct Tmp(PathBuf);
-impl Tmp {
-    fn new(tag: &str) -> Self {
-        let p = std::env::temp_dir().join(format!("excav-sweep-{tag}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&p);
-        std::fs::create_dir_all(&p).unwrap();
-        Tmp(p)
-    }
-    fn path(&self, name: &str) -> String {
-        self.0.join(name).display().to_string()
-    }
-}
-impl Drop for Tmp {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
+mod common;
+use common::Tmp;
 
 fn excav(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_excav"))
@@ -48,7 +33,7 @@ fn sweep_csv(dir: &Tmp, name: &str, extra: &[&str]) -> Vec<u8> {
 
 #[test]
 fn threads_do_not_change_a_byte() {
-    let d = Tmp::new("threads");
+    let d = Tmp::new("sweep-threads");
     let base = ["--samples", "24", "--seed", "5"];
     let one = sweep_csv(&d, "t1.csv", &[&base[..], &["--threads", "1"]].concat());
     let two = sweep_csv(&d, "t2.csv", &[&base[..], &["--threads", "2"]].concat());
@@ -71,7 +56,7 @@ fn threads_do_not_change_a_byte() {
 
 #[test]
 fn range_shards_concatenate_to_the_whole_sweep() {
-    let d = Tmp::new("range");
+    let d = Tmp::new("sweep-range");
     let base = ["--samples", "64", "--seed", "11"];
     let whole = sweep_csv(&d, "all.csv", &base);
     let a = sweep_csv(&d, "a.csv", &[&base[..], &["--range", "0..32"]].concat());
@@ -93,7 +78,7 @@ fn range_shards_concatenate_to_the_whole_sweep() {
 fn first_rows_of_seed_1_are_stable() {
     // Golden values: the default soil uncertainty drawn for samples 0 and 1
     // under seed 1 (scenario value × uniform(0.7, 1.3) from Philox4x32-10).
-    let d = Tmp::new("golden");
+    let d = Tmp::new("sweep-golden");
     let text =
         String::from_utf8(sweep_csv(&d, "g.csv", &["--samples", "2", "--seed", "1"])).unwrap();
     let drawn: Vec<Vec<String>> = text
@@ -112,7 +97,7 @@ fn first_rows_of_seed_1_are_stable() {
 
 #[test]
 fn a_diverging_sample_is_recorded_and_the_sweep_goes_on() {
-    let d = Tmp::new("diverge");
+    let d = Tmp::new("sweep-diverge");
     const DIVERGING: [&str; 6] = [
         "--samples",
         "16",
@@ -150,7 +135,7 @@ fn a_diverging_sample_is_recorded_and_the_sweep_goes_on() {
 
 #[test]
 fn bad_input_is_refused_with_a_clear_message() {
-    let d = Tmp::new("bad");
+    let d = Tmp::new("sweep-bad");
     let csv = d.path("x.csv");
     for (args, needle) in [
         (vec!["--vary", "soil.kx=*uniform(0.7,1.3)"], "soil.k_x"),
@@ -226,7 +211,7 @@ const GOLDEN_SWEEPS: [(&str, &[&str]); 2] = [
 
 #[test]
 fn golden_sweeps_are_reproduced_byte_for_byte() {
-    let d = Tmp::new("golden-sweeps");
+    let d = Tmp::new("sweep-golden-sweeps");
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests");
     for (name, args) in GOLDEN_SWEEPS {
         let got = sweep_csv(&d, name, args);
@@ -261,7 +246,7 @@ fn golden_sweeps_are_reproduced_byte_for_byte() {
 fn every_builtin_sweeps_to_the_same_bytes_in_lanes() {
     // The lane kernel takes paper-moving and paper-fixed; layered-rock and
     // two-pass run through the scalar path inside the same sweep.
-    let d = Tmp::new("builtins");
+    let d = Tmp::new("sweep-builtins");
     for name in ["paper-moving", "paper-fixed", "layered-rock", "two-pass"] {
         let base = [
             "--scenario",

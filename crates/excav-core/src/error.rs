@@ -79,12 +79,25 @@ pub enum Error {
     },
 }
 
+/// The longest echo of a user's value in an error message, in characters.
+pub const ECHO_CHARS: usize = 60;
+
+/// `s` cut to [`ECHO_CHARS`] characters, with `…` and the full length when
+/// cut: how every error echoes a value the user gave, so a huge value is not
+/// repeated in full.
+pub fn cut(s: &str) -> String {
+    match s.char_indices().nth(ECHO_CHARS) {
+        None => s.to_owned(),
+        Some((end, _)) => format!("{}… ({} chars)", &s[..end], s.chars().count()),
+    }
+}
+
 impl Error {
-    /// Shorthand for [`Error::InvalidParameter`].
+    /// Shorthand for [`Error::InvalidParameter`]; the value is [`cut`].
     pub fn invalid(key: &str, value: impl fmt::Display, allowed: &str) -> Self {
         Error::InvalidParameter {
-            key: key.to_owned(),
-            value: value.to_string(),
+            key: cut(key),
+            value: cut(&value.to_string()),
             allowed: allowed.to_owned(),
         }
     }

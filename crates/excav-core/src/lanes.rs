@@ -470,10 +470,15 @@ pub fn dispatch<const W: usize, K: LaneKernel>(isa: Isa, k: K) -> K::Output {
         fn avx2<const W: usize, K: LaneKernel>(k: K) -> K::Output {
             k.run::<W>()
         }
+        // Not under the fuzzers' coverage instrumentation (`cfg(fuzzing)`,
+        // fuzz/): LLVM fails to select instructions for the AVX-512 mask
+        // code there; the fuzz targets run no lanes.
+        #[cfg(not(fuzzing))]
         #[target_feature(enable = "avx512f")]
         fn avx512<const W: usize, K: LaneKernel>(k: K) -> K::Output {
             k.run::<W>()
         }
+        #[cfg(not(fuzzing))]
         if isa == Isa::Avx512 && Isa::Avx512.available() {
             #[allow(unsafe_code)]
             // SAFETY: the CPU supports AVX-512F (checked on the line above

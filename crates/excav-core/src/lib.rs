@@ -34,6 +34,7 @@ pub mod control;
 pub mod error;
 pub mod integrate;
 pub mod lanes;
+pub mod os;
 pub mod paper;
 pub mod record;
 pub mod rng;

@@ -148,6 +148,69 @@ pub const BUILTINS: [(&str, &str); 4] = [
     ),
 ];
 
+/// The largest scenario text read from a file or stream, bytes (1 MiB: every
+/// key of `excav scenario show` takes about 12 KiB; the rest leaves room for a
+/// long `soil.surface`).
+pub const MAX_TEXT_BYTES: u64 = 1 << 20;
+
+/// The most plant (RK4) steps a run may take in all: control steps (run
+/// length / `sim.dt`) × substeps. At the 0.1–1 µs a plant step costs, 10^10
+/// steps are one to three hours on one core: the ceiling of a run that ends
+/// in a sitting (the paper's dig takes 7·10^4).
+pub const MAX_PLANT_STEPS: f64 = 1e10;
+
+/// The most plant substeps per control period, fixed or found by `auto`.
+pub const MAX_SUBSTEPS: u32 = 100_000;
+
+/// The longest trench, |`path.start_x` − `path.end_x`|, m: the soil is
+/// tabulated every 1 mm over the trench ± 1 m (a few arrays of 8-byte
+/// values), so 1000 m keeps it near 30 MB.
+pub const MAX_TRENCH_M: f64 = 1000.0;
+
+/// Of several keys that together break a bound, the one whose value is
+/// farthest (in ratio) from paper-moving's: the key the user most likely set.
+fn culprit(candidates: &[(&'static str, f64, f64)]) -> &'static str {
+    let far = |v: f64, d: f64| {
+        let (v, d) = (v.abs(), d.abs());
+        if !v.is_finite() {
+            f64::INFINITY
+        } else if v == 0.0 || d == 0.0 {
+            if v == d { 0.0 } else { 1e3 }
+        } else {
+            (v / d).ln().abs()
+        }
+    };
+    candidates
+        .iter()
+        .map(|&(k, v, d)| (k, far(v, d)))
+        .fold(("", -1.0), |best, c| if c.1 > best.1 { c } else { best })
+        .0
+}
+
+/// `x` rounded toward zero to 3 significant digits (a suggested limit that
+/// stays within the bound once printed).
+fn round_down(x: f64) -> f64 {
+    if !(x.is_finite() && x > 0.0) {
+        return x;
+    }
+    let x = x * (1.0 - 1e-9);
+    let e = 10f64.powi(x.log10().floor() as i32 - 2);
+    let r = (x / e).floor() * e;
+    // The product can land a hair above x: step down once more if so.
+    if r > x { r - e } else { r }
+}
+
+/// `x` rounded away from zero to 3 significant digits.
+fn round_up(x: f64) -> f64 {
+    if !(x.is_finite() && x > 0.0) {
+        return x;
+    }
+    let x = x * (1.0 + 1e-9);
+    let e = 10f64.powi(x.log10().floor() as i32 - 2);
+    let r = (x / e).ceil() * e;
+    if r < x { r + e } else { r }
+}
+
 impl Scenario {
     /// The paper's level trench with the moving set point.
     pub fn paper_moving() -> Self {
@@ -232,10 +295,16 @@ impl Scenario {
     /// Reads the `key = value` text format on top of `paper-moving` (or of the
     /// built-in named by a leading `base = NAME` line). `source` names the text
     /// in errors. Keys under `meta.` are provenance and are skipped.
+    ///
+    /// A leading UTF-8 byte-order mark is skipped; a text with no line but
+    /// blanks, comments and `meta.*` is an error (an empty file is a
+    /// mistake, not paper-moving).
     pub fn from_text(text: &str, source: &str) -> Result<Self> {
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let mut sc = Scenario::paper_moving();
         let mut seen: Vec<(&'static str, usize)> = Vec::new();
         let mut first_key = true;
+        let mut any_line = false;
         for (i, raw) in text.lines().enumerate() {
             let line_no = i + 1;
             let line = raw.split('#').next().unwrap_or("").trim();
@@ -248,12 +317,16 @@ impl Scenario {
                 message,
             };
             let Some((k, v)) = line.split_once('=') else {
-                return Err(perr(format!("expected `key = value`, found {line:?}")));
+                return Err(perr(format!(
+                    "expected `key = value`, found {:?}",
+                    crate::error::cut(line)
+                )));
             };
             let (k, v) = (k.trim(), v.trim());
             if k.starts_with("meta.") {
                 continue;
             }
+            any_line = true;
             if k == "base" {
                 if !first_key {
                     return Err(perr(
@@ -274,13 +347,57 @@ impl Scenario {
             seen.push((info.key, line_no));
             (info.get_mut)(&mut sc)
                 .parse_into(v)
-                .map_err(|m| perr(format!("{k} = {v:?}: {m}")))?;
+                .map_err(|m| perr(format!("{k} = {:?}: {m}", crate::error::cut(v))))?;
+        }
+        if !any_line {
+            return Err(Error::Parse {
+                source: source.to_owned(),
+                line: 1,
+                message: "the scenario is empty: it has no `key = value` line besides comments \
+                          and `meta.*` (`excav scenario show paper-moving` prints one to start from)"
+                    .into(),
+            });
         }
         Ok(sc)
     }
 
+    /// Reads a scenario text from a file or stream: at most
+    /// [`MAX_TEXT_BYTES`] (a larger or endless one is an error naming
+    /// `source` and the cap), UTF-8, a leading byte-order mark skipped.
+    pub fn read_text(reader: impl std::io::Read, source: &str) -> Result<String> {
+        use std::io::Read;
+        let io = |message: String| Error::Io {
+            path: source.to_owned(),
+            message,
+        };
+        let mut bytes = Vec::new();
+        reader
+            .take(MAX_TEXT_BYTES + 1)
+            .read_to_end(&mut bytes)
+            .map_err(|e| io(e.to_string()))?;
+        if bytes.len() as u64 > MAX_TEXT_BYTES {
+            return Err(io(format!(
+                "larger than the {MAX_TEXT_BYTES} bytes (1 MiB) a scenario may have"
+            )));
+        }
+        let body = bytes.strip_prefix(b"\xef\xbb\xbf").unwrap_or(&bytes);
+        match std::str::from_utf8(body) {
+            Ok(t) => Ok(t.to_owned()),
+            Err(e) => {
+                let at = e.valid_up_to();
+                let line = 1 + body[..at].iter().filter(|&&b| b == b'\n').count();
+                Err(Error::Parse {
+                    source: source.to_owned(),
+                    line,
+                    message: format!("not UTF-8 text (invalid byte at offset {at})"),
+                })
+            }
+        }
+    }
+
     /// The provenance lines (`meta.KEY = value`) of a scenario text, as (KEY, value).
     pub fn meta_of_text(text: &str) -> Vec<(String, String)> {
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         text.lines()
             .filter_map(|l| {
                 let l = l.split('#').next()?.trim();
@@ -291,13 +408,15 @@ impl Scenario {
             .collect()
     }
 
-    /// Reads a scenario file.
+    /// Reads a scenario file (capped at [`MAX_TEXT_BYTES`], see [`Scenario::read_text`]).
     pub fn from_file(path: &std::path::Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::Io {
-            path: path.display().to_string(),
+        let name = path.display().to_string();
+        let file = std::fs::File::open(path).map_err(|e| Error::Io {
+            path: name.clone(),
             message: e.to_string(),
         })?;
-        Self::from_text(&text, &path.display().to_string())
+        let text = Self::read_text(file, &name)?;
+        Self::from_text(&text, &name)
     }
 
     /// Every parameter as `key = value` lines with units in comments; reads back
@@ -349,8 +468,19 @@ impl Scenario {
             .map_err(|m| Error::invalid(info.key, value, &m))
     }
 
-    /// Checks every parameter against its allowed range, naming the first bad key.
+    /// Checks the scenario as a run would: every parameter against its
+    /// allowed range, the resource bounds ([`MAX_PLANT_STEPS`],
+    /// [`MAX_SUBSTEPS`], [`MAX_TRENCH_M`]), the path's reach and the plant
+    /// step's stability. It is [`Scenario::build`] without keeping the
+    /// simulator, so whatever `build` (and so `excav run`, Python's
+    /// `simulate`) rejects, this rejects with the same error.
     pub fn validate(&self) -> Result<()> {
+        self.build().map(drop)
+    }
+
+    /// The cheap first stage of [`Scenario::validate`]: ranges, pairs and
+    /// resource bounds, each error naming the key the user set.
+    fn check_ranges(&self) -> Result<()> {
         for k in KEYS.iter() {
             let f = (k.get)(self);
             if let Some(allowed) = k.rule.violated(&f.numbers()) {
@@ -364,15 +494,185 @@ impl Scenario {
                 "an integer from 1 to 100",
             ));
         }
-        let total = self.run_length();
-        if self.sim.dt > total {
+        if self.profile.layers > 2 {
             return Err(Error::invalid(
-                "sim.dt",
-                self.sim.dt,
-                &format!("at most the run length (path and hold) = {total} s"),
+                "soil.layers",
+                self.profile.layers,
+                "0, 1 or 2",
             ));
         }
-        Ok(())
+        let d = Scenario::paper_moving();
+        let span = (self.path.start_x - self.path.end_x).abs();
+        if !(span <= MAX_TRENCH_M) {
+            let key = culprit(&[
+                ("path.start_x", self.path.start_x, d.path.start_x),
+                ("path.end_x", self.path.end_x, d.path.end_x),
+            ]);
+            let v = if key == "path.start_x" {
+                self.path.start_x
+            } else {
+                self.path.end_x
+            };
+            return Err(Error::invalid(
+                key,
+                v,
+                &format!(
+                    "a trench at most {MAX_TRENCH_M} m long (|path.start_x - path.end_x|; \
+                     the soil is tabulated every 1 mm along it)"
+                ),
+            ));
+        }
+        let r = &self.profile.rock;
+        let rd = crate::soil::profile::RockParams::default();
+        if r.enabled && !(r.x_max > r.x_min) {
+            let (key, v, other, ov) = if r.x_max != rd.x_max && r.x_min == rd.x_min {
+                (
+                    "soil.rock.x_max",
+                    r.x_max,
+                    "greater than soil.rock.x_min",
+                    r.x_min,
+                )
+            } else {
+                (
+                    "soil.rock.x_min",
+                    r.x_min,
+                    "less than soil.rock.x_max",
+                    r.x_max,
+                )
+            };
+            return Err(Error::invalid(key, v, &format!("{other} = {ov} m")));
+        }
+        if r.enabled && !(r.depth_bottom > r.depth_top) {
+            let (key, v, other, ov) =
+                if r.depth_bottom != rd.depth_bottom && r.depth_top == rd.depth_top {
+                    (
+                        "soil.rock.depth_bottom",
+                        r.depth_bottom,
+                        "greater than soil.rock.depth_top",
+                        r.depth_top,
+                    )
+                } else {
+                    (
+                        "soil.rock.depth_top",
+                        r.depth_top,
+                        "less than soil.rock.depth_bottom",
+                        r.depth_bottom,
+                    )
+                };
+            return Err(Error::invalid(key, v, &format!("{other} = {ov} m")));
+        }
+        if self.sizing == Sizing::Zelenin {
+            let k = self.effective_soil().k[0];
+            if !(k.is_finite() && k >= 0.0) {
+                let (z, dz) = (&self.zelenin, &d.zelenin);
+                let key = culprit(&[
+                    ("soil.zelenin.blows", z.blows, dz.blows),
+                    (
+                        "soil.zelenin.tool_angle_deg",
+                        z.tool_angle_deg,
+                        dz.tool_angle_deg,
+                    ),
+                    (
+                        "soil.zelenin.plate_thickness_cm",
+                        z.plate_thickness_cm,
+                        dz.plate_thickness_cm,
+                    ),
+                    ("soil.zelenin.nu_mu", z.nu_mu, dz.nu_mu),
+                    ("soil.width", self.soil.width, d.soil.width),
+                    ("path.depth", self.path.depth, d.path.depth),
+                ]);
+                let v = self.get(key).unwrap_or_default();
+                return Err(Error::invalid(
+                    key,
+                    v,
+                    &format!(
+                        "a value for which soil.sizing = zelenin gives a finite K_x >= 0 \
+                         (this gives {k})"
+                    ),
+                ));
+            }
+        }
+        self.check_work()
+    }
+
+    /// The run-length and work bounds: a finite run of at most
+    /// [`MAX_PLANT_STEPS`] plant steps, at most [`MAX_SUBSTEPS`] substeps.
+    fn check_work(&self) -> Result<()> {
+        if let Substeps::Fixed(n) = self.sim.substeps
+            && n > MAX_SUBSTEPS
+        {
+            return Err(Error::invalid(
+                "sim.substeps",
+                n,
+                &format!("an integer from 1 to {MAX_SUBSTEPS}, or auto"),
+            ));
+        }
+        let p = &self.path;
+        let d = Scenario::paper_moving();
+        let total = self.run_length();
+        let dt = self.sim.dt;
+        let sub = match self.sim.substeps {
+            Substeps::Fixed(n) => f64::from(n),
+            Substeps::Auto => 1.0,
+        };
+        let steps = total / dt;
+        if total.is_finite() && steps.is_finite() && steps * sub <= MAX_PLANT_STEPS {
+            if dt > total {
+                return Err(Error::invalid(
+                    "sim.dt",
+                    dt,
+                    &format!("at most the run length (path and hold) = {total} s"),
+                ));
+            }
+            return Ok(());
+        }
+        let n = f64::from(p.passes);
+        let mut cands = vec![
+            ("sim.dt", 1.0 / dt, 1.0 / d.sim.dt),
+            ("path.duration", p.duration * n, d.path.duration),
+            ("path.hold", p.hold, d.path.hold),
+            ("sim.substeps", sub, 1.0),
+        ];
+        if p.passes > 1 {
+            cands.push(("path.transfer", p.transfer * (n - 1.0), d.path.transfer));
+        }
+        let key = culprit(&cands);
+        // The largest run length the bound allows at this dt and substeps.
+        let t_max = MAX_PLANT_STEPS * dt / sub;
+        let moving = self.trench().moving_time();
+        let limit = match key {
+            "sim.dt" => Some(format!(">= {} s", round_up(total * sub / MAX_PLANT_STEPS))),
+            "sim.substeps" => {
+                let m = (MAX_PLANT_STEPS / steps).floor();
+                (m >= 1.0).then(|| format!("at most {m}"))
+            }
+            "path.duration" => {
+                let rest = p.hold + (n - 1.0) * p.transfer;
+                let v = round_down((t_max - rest) / n);
+                (v > 0.0).then(|| format!("at most {v} s"))
+            }
+            "path.hold" => {
+                let v = round_down(t_max - moving);
+                (v >= 0.0).then(|| format!("at most {v} s"))
+            }
+            _ => {
+                let v = round_down((t_max - n * p.duration - p.hold) / (n - 1.0));
+                (v >= 0.0).then(|| format!("at most {v} s"))
+            }
+        };
+        let value = self.get(key).unwrap_or_default();
+        Err(Error::invalid(
+            key,
+            value,
+            &format!(
+                "a run of at most {MAX_PLANT_STEPS:e} plant steps (run length {total:e} s / \
+                 sim.dt {dt:e} s x sim.substeps {sub}){}",
+                match limit {
+                    Some(l) => format!(": {key} {l} here"),
+                    None => String::new(),
+                }
+            ),
+        ))
     }
 
     /// The desired path in the simulator's form.
@@ -447,7 +747,7 @@ impl Scenario {
 
     /// Validates everything and assembles the simulator for `self.controller`.
     pub fn build(&self) -> Result<Simulator> {
-        self.validate()?;
+        self.check_ranges()?;
         let arm = Arm::try_new(self.arm)?;
         let q0 = self.check_path(&arm)?;
         let soil_p = self.effective_soil();
@@ -461,27 +761,69 @@ impl Scenario {
         let poses = [q0, q_end];
         let dt = self.sim.dt;
         let act = &self.actuator;
-        let stable_n = |max: u32| {
-            (1..=max).find(|&n| check_plant_step(&arm, &soil, act, &poses, dt / n as f64).is_ok())
+        let total = self.run_length();
+        // The most substeps the work bound leaves (check_work saw to >= 1 at the
+        // given count), so a count suggested or found here also passes it.
+        let n_max =
+            ((MAX_PLANT_STEPS / (total / dt)).floor()).clamp(1.0, f64::from(MAX_SUBSTEPS)) as u32;
+        let stable = |n: u32| check_plant_step(&arm, &soil, act, &poses, dt / n as f64).is_ok();
+        // The fewest stable substeps: a shorter plant step is stable once a
+        // longer one is, so double to the first stable count, then bisect
+        // (a few dozen checks where counting up took up to n_max).
+        let stable_n = || {
+            let mut hi = 1u32;
+            while !stable(hi) {
+                if hi >= n_max {
+                    return None;
+                }
+                hi = hi.saturating_mul(2).min(n_max);
+            }
+            let mut lo = hi / 2; // unstable (or 0)
+            while hi - lo > 1 {
+                let mid = lo + (hi - lo) / 2;
+                if stable(mid) {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            Some(hi)
+        };
+        let too_stiff = |given: &str, mode: String| {
+            Error::invalid(
+                "sim.substeps",
+                given,
+                &format!(
+                    "a count whose plant step is stable against {mode}, but none up to {n_max} is \
+                     (the most the {MAX_PLANT_STEPS:e} plant-step bound allows for this run length \
+                     and sim.dt); shorten the run or soften the soil"
+                ),
+            )
         };
         let substeps = match self.sim.substeps {
             Substeps::Fixed(n) => {
                 if let Err(mode) = check_plant_step(&arm, &soil, act, &poses, dt / n as f64) {
-                    return Err(Error::UnstableTimeStep {
-                        h: dt / n as f64,
-                        mode,
-                        stable_substeps: stable_n(1_000_000).unwrap_or(u32::MAX),
+                    return Err(match stable_n() {
+                        Some(stable) => Error::UnstableTimeStep {
+                            h: dt / n as f64,
+                            mode,
+                            stable_substeps: stable,
+                        },
+                        None => too_stiff(&n.to_string(), mode),
                     });
                 }
                 n
             }
-            Substeps::Auto => stable_n(100_000).ok_or_else(|| {
-                Error::invalid(
-                    "sim.substeps",
-                    "auto",
-                    "a soil-arm mode RK4 can integrate within 100000 substeps",
-                )
-            })?,
+            Substeps::Auto => match stable_n() {
+                Some(n) => n,
+                None => {
+                    let h = dt / n_max as f64;
+                    let mode = check_plant_step(&arm, &soil, act, &poses, h)
+                        .err()
+                        .unwrap_or_default();
+                    return Err(too_stiff("auto", mode));
+                }
+            },
         };
         let h = dt / substeps as f64;
         let tm = self.actuator.motor_tau;
@@ -492,7 +834,6 @@ impl Scenario {
                 &format!("0 (no lag) or at least the plant step sim.dt/substeps = {h} s"),
             ));
         }
-        let total = self.run_length();
         let cfg = SimConfig {
             dt,
             substeps,
@@ -569,8 +910,14 @@ pub trait Field {
 fn parse_num(s: &str) -> std::result::Result<f64, String> {
     match s.trim().parse::<f64>() {
         Ok(v) if v.is_finite() => Ok(v),
-        Ok(_) => Err(format!("expected a finite number, found {s:?}")),
-        Err(_) => Err(format!("expected a number, found {s:?}")),
+        Ok(_) => Err(format!(
+            "expected a finite number, found {:?}",
+            crate::error::cut(s)
+        )),
+        Err(_) => Err(format!(
+            "expected a number, found {:?}",
+            crate::error::cut(s)
+        )),
     }
 }
 
@@ -651,10 +998,12 @@ word_field!(ControllerKind, ControllerKind::CHOICES, {
 
 impl Field for u32 {
     fn parse_into(&mut self, s: &str) -> std::result::Result<(), String> {
-        *self = s
-            .trim()
-            .parse()
-            .map_err(|_| format!("expected a small non-negative integer, found {s:?}"))?;
+        *self = s.trim().parse().map_err(|_| {
+            format!(
+                "expected a small non-negative integer, found {:?}",
+                crate::error::cut(s)
+            )
+        })?;
         Ok(())
     }
     fn text(&self) -> String {
@@ -702,10 +1051,12 @@ impl Field for Vec<f64> {
 
 impl Field for u64 {
     fn parse_into(&mut self, s: &str) -> std::result::Result<(), String> {
-        *self = s
-            .trim()
-            .parse()
-            .map_err(|_| format!("expected an integer 0..2^64, found {s:?}"))?;
+        *self = s.trim().parse().map_err(|_| {
+            format!(
+                "expected an integer 0..2^64, found {:?}",
+                crate::error::cut(s)
+            )
+        })?;
         Ok(())
     }
     fn text(&self) -> String {
@@ -731,8 +1082,8 @@ impl Field for Substeps {
             Substeps::Auto
         } else {
             match s.parse::<u32>() {
-                Ok(n) if n >= 1 => Substeps::Fixed(n),
-                _ => return Err("an integer >= 1, or auto".into()),
+                Ok(n) if (1..=MAX_SUBSTEPS).contains(&n) => Substeps::Fixed(n),
+                _ => return Err(format!("an integer from 1 to {MAX_SUBSTEPS}, or auto")),
             }
         };
         Ok(())
@@ -907,16 +1258,56 @@ pub fn lookup(key: &str) -> Result<&'static KeyInfo> {
     if let Some(k) = KEYS.iter().find(|k| k.key == key) {
         return Ok(k);
     }
+    // A suggestion is within `near` edits, so at most `near` characters
+    // longer or shorter: other keys are skipped unmeasured (a huge unknown
+    // key costs nothing, rather than its length times every key's).
+    let near = (key.len() / 2).max(3);
+    let len = key.chars().count();
     let best = KEYS
         .iter()
-        .map(|k| (levenshtein(key, k.key), k.key))
+        .filter(|k| k.key.len().abs_diff(len) <= near)
+        .map(|k| (levenshtein_to_key(key, k.key), k.key))
         .min()
-        .filter(|(d, _)| *d <= (key.len() / 2).max(3))
+        .filter(|(d, _)| *d <= near)
         .map(|(_, k)| k.to_owned());
     Err(Error::UnknownKey {
-        key: key.to_owned(),
+        key: crate::error::cut(key),
         suggestion: best,
     })
+}
+
+/// [`levenshtein`] between `text` and an ASCII `pattern` of at most 64
+/// characters (every key), bit-parallel (Myers 1999, Hyyrö's form for the
+/// global distance): one column of the table per character of `text` in a
+/// few word operations, so suggesting a key for a long or garbled one costs
+/// little.
+fn levenshtein_to_key(text: &str, pattern: &str) -> usize {
+    let p = pattern.as_bytes();
+    let m = p.len();
+    debug_assert!(m <= 64 && pattern.is_ascii());
+    if m == 0 {
+        return text.chars().count();
+    }
+    let mut peq = [0u64; 128];
+    for (i, &c) in p.iter().enumerate() {
+        peq[usize::from(c & 0x7f)] |= 1 << i;
+    }
+    let top = 1u64 << (m - 1);
+    let mask = if m == 64 { u64::MAX } else { (1u64 << m) - 1 };
+    let (mut pv, mut mv, mut score) = (mask, 0u64, m);
+    for c in text.chars() {
+        let eq = if c.is_ascii() { peq[c as usize] } else { 0 };
+        let xv = eq | mv;
+        let xh = (((eq & pv).wrapping_add(pv)) ^ pv) | eq;
+        let mut ph = mv | !(xh | pv);
+        let mut mh = pv & xh;
+        score = score + usize::from(ph & top != 0) - usize::from(mh & top != 0);
+        ph = (ph << 1) | 1;
+        mh <<= 1;
+        pv = (mh | !(xv | ph)) & mask;
+        mv = ph & xv & mask;
+    }
+    score
 }
 
 /// Edit distance between two strings (for key suggestions).
@@ -965,5 +1356,270 @@ mod tests {
         let e = Scenario::from_text("# c\nsim.dt = 1e-3x\n", "f").unwrap_err();
         assert!(matches!(e, Error::Parse { line: 2, .. }), "{e}");
         assert!(e.to_string().contains("sim.dt"));
+    }
+
+    fn key_of(e: &Error) -> &str {
+        match e {
+            Error::InvalidParameter { key, .. } => key,
+            other => panic!("not an InvalidParameter: {other:?}"),
+        }
+    }
+
+    /// The value an error suggests for its key ("...: KEY at most V s here").
+    fn suggested(e: &Error) -> String {
+        let Error::InvalidParameter { key, allowed, .. } = e else {
+            panic!("{e:?}")
+        };
+        let tail = allowed.split(&format!(": {key} ")).nth(1).expect(allowed);
+        tail.trim_start_matches("at most ")
+            .trim_start_matches(">= ")
+            .split(' ')
+            .next()
+            .unwrap()
+            .to_owned()
+    }
+
+    #[test]
+    fn empty_text_is_an_error_and_a_bom_is_skipped() {
+        for text in [
+            "",
+            "\n\n  \n",
+            "# only a comment\n",
+            "meta.every = 3\n",
+            "\u{feff}",
+        ] {
+            let e = Scenario::from_text(text, "f.scn").unwrap_err();
+            assert!(e.to_string().contains("empty"), "{text:?}: {e}");
+            assert!(e.to_string().starts_with("f.scn:"), "{e}");
+        }
+        let sc = Scenario::from_text("\u{feff}soil.k_x = 1500\n", "f").unwrap();
+        assert_eq!(sc.soil.k[0], 1500.0);
+        let t = Scenario::read_text(&b"\xef\xbb\xbfsoil.k_y = 9\n"[..], "f").unwrap();
+        assert_eq!(Scenario::from_text(&t, "f").unwrap().soil.k[1], 9.0);
+    }
+
+    #[test]
+    fn streams_are_read_with_a_cap_and_must_be_utf8() {
+        // An endless stream ends in an error naming the source and the cap.
+        let e = Scenario::read_text(std::io::repeat(b'#'), "/dev/zero").unwrap_err();
+        let m = e.to_string();
+        assert!(m.contains("/dev/zero") && m.contains("1 MiB"), "{m}");
+        let just = vec![b'#'; MAX_TEXT_BYTES as usize];
+        assert!(Scenario::read_text(&just[..], "f").is_ok());
+        let e = Scenario::read_text(&b"soil.k_x = 1\nsoil.k_y = \xff\n"[..], "f").unwrap_err();
+        assert!(matches!(e, Error::Parse { line: 2, .. }), "{e}");
+    }
+
+    #[test]
+    fn huge_values_are_echoed_cut() {
+        let huge = "9".repeat(100_000);
+        let mut sc = Scenario::paper_moving();
+        for (k, v) in [
+            ("soil.k_x", format!("x{huge}")),
+            (&*format!("soil.{huge}"), "1".into()),
+        ] {
+            let e = sc.set(k, &v).unwrap_err();
+            assert!(e.to_string().len() < 400, "{} chars", e.to_string().len());
+        }
+        let e = Scenario::from_text(&format!("soil.k_x = {huge}x\n"), "f").unwrap_err();
+        assert!(e.to_string().len() < 400, "{e}");
+        let e = Scenario::from_text(&format!("{huge}\n"), "f").unwrap_err();
+        assert!(e.to_string().len() < 400, "{e}");
+        sc.profile.surface = vec![1.0; 20_001];
+        let e = sc.validate().unwrap_err();
+        assert_eq!(key_of(&e), "soil.surface");
+        assert!(e.to_string().len() < 400, "{e}");
+    }
+
+    #[test]
+    fn validate_rejects_what_build_rejects() {
+        let cases: [(&str, &str); 4] = [
+            ("path.start_x", "5"),               // out of reach
+            ("sim.dt", "0.002"),                 // unstable at 1 substep
+            ("arm.motor_tau", "1e-9"),           // shorter than the plant step
+            ("soil.surface", "1, 0, 0.5, -0.1"), // x not increasing
+        ];
+        for (k, v) in cases {
+            let mut sc = Scenario::paper_moving();
+            sc.set(k, v).unwrap();
+            let b = sc
+                .build()
+                .err()
+                .unwrap_or_else(|| panic!("{k} = {v} builds"));
+            assert_eq!(sc.validate(), Err(b), "{k} = {v}");
+        }
+        for (name, _) in BUILTINS {
+            Scenario::builtin(name).unwrap().validate().unwrap();
+        }
+    }
+
+    #[test]
+    fn endless_runs_are_rejected_naming_the_key_set() {
+        let cases: [(&str, &str); 6] = [
+            ("sim.dt", "1e-300"),
+            ("sim.dt", "5e-324"),
+            ("path.duration", "1e308"),
+            ("path.hold", "1.7e308"),
+            ("path.duration", "1e12"),
+            ("path.hold", "1e9"),
+        ];
+        for (k, v) in cases {
+            let mut sc = Scenario::paper_moving();
+            sc.set(k, v).unwrap();
+            let e = sc.validate().unwrap_err();
+            assert_eq!(key_of(&e), k, "{k} = {v}: {e}");
+            assert!(e.to_string().contains("plant steps"), "{e}");
+            // The setting suggested works.
+            let fix = suggested(&e);
+            sc.set(k, &fix).unwrap();
+            sc.validate()
+                .unwrap_or_else(|e2| panic!("{k} = {v}: suggested {fix} fails: {e2}"));
+        }
+        // Substeps in the hundreds of millions: refused when read, or set.
+        let mut sc = Scenario::paper_moving();
+        let e = sc.set("sim.substeps", "400000000").unwrap_err();
+        assert_eq!(key_of(&e), "sim.substeps");
+        assert!(e.to_string().contains("100000"), "{e}");
+        sc.sim.substeps = Substeps::Fixed(400_000_000);
+        assert_eq!(key_of(&sc.validate().unwrap_err()), "sim.substeps");
+        // Within the substep cap but over the work bound with the run length.
+        let mut sc = Scenario::paper_moving();
+        sc.set("sim.substeps", "100000").unwrap();
+        sc.set("path.duration", "200").unwrap();
+        let e = sc.validate().unwrap_err();
+        assert_eq!(key_of(&e), "sim.substeps");
+        let fix = suggested(&e);
+        sc.set("sim.substeps", &fix).unwrap();
+        sc.validate().unwrap();
+        // A passes x transfer overflow names path.transfer.
+        let mut sc = Scenario::paper_moving();
+        sc.set("path.passes", "3").unwrap();
+        sc.set("path.transfer", "1e300").unwrap();
+        assert_eq!(key_of(&sc.validate().unwrap_err()), "path.transfer");
+    }
+
+    #[test]
+    fn the_stable_substeps_suggested_pass_the_work_bound() {
+        // dt = 2 ms needs 2 substeps: suggested, and they work.
+        let mut sc = Scenario::paper_moving();
+        sc.set("sim.dt", "0.002").unwrap();
+        match sc.validate() {
+            Err(Error::UnstableTimeStep {
+                stable_substeps, ..
+            }) => {
+                sc.set("sim.substeps", &stable_substeps.to_string())
+                    .unwrap();
+                sc.validate().unwrap();
+            }
+            other => panic!("{other:?}"),
+        }
+        // A run so long that 2 substeps break the work bound: no count is
+        // suggested, and auto fails the same way.
+        let mut sc = Scenario::paper_moving();
+        sc.set("sim.dt", "0.002").unwrap();
+        sc.set("path.duration", "1.5e7").unwrap();
+        let e = sc.validate().unwrap_err();
+        assert_eq!(key_of(&e), "sim.substeps", "{e}");
+        assert!(e.to_string().contains("shorten the run"), "{e}");
+        sc.set("sim.substeps", "auto").unwrap();
+        assert_eq!(key_of(&sc.validate().unwrap_err()), "sim.substeps");
+    }
+
+    #[test]
+    fn pair_and_derived_errors_name_the_key_set() {
+        let named = |sets: &[(&str, &str)]| {
+            let mut sc = Scenario::layered_rock();
+            for (k, v) in sets {
+                sc.set(k, v).unwrap();
+            }
+            key_of(&sc.validate().unwrap_err()).to_owned()
+        };
+        assert_eq!(named(&[("soil.rock.x_min", "0.8")]), "soil.rock.x_min");
+        assert_eq!(named(&[("soil.rock.x_max", "0.6")]), "soil.rock.x_max");
+        assert_eq!(
+            named(&[("soil.rock.depth_top", "0.5")]),
+            "soil.rock.depth_top"
+        );
+        assert_eq!(
+            named(&[("soil.rock.depth_bottom", "0.05")]),
+            "soil.rock.depth_bottom"
+        );
+        let z = &[("soil.sizing", "zelenin"), ("soil.zelenin.blows", "1e307")];
+        assert_eq!(named(z), "soil.zelenin.blows");
+        assert_eq!(named(&[("path.start_x", "5000")]), "path.start_x");
+        assert_eq!(named(&[("path.end_x", "-2000")]), "path.end_x");
+    }
+
+    #[test]
+    fn round_down_and_up_stay_on_their_side() {
+        for x in [1.0, 123.0, 9.99e6, 1e-9, 7e-9, 0.1 + 0.2, 1e300] {
+            assert!(round_down(x) <= x && round_down(x) > 0.98 * x, "{x}");
+            assert!(round_up(x) >= x && round_up(x) < 1.02 * x, "{x}");
+        }
+    }
+
+    #[test]
+    fn bit_parallel_levenshtein_agrees_with_the_table() {
+        let long = ["x".repeat(64), "ab".repeat(40)];
+        let words = [
+            "",
+            "a",
+            "soil.kx",
+            "soil.k_x",
+            "sim.dt",
+            "ssim.dtt",
+            "path.duraton",
+            "zz",
+            "séil.k_x",
+            "\u{feff}sim.dt",
+            "soil.layer1.k_x.soil.layer2.k_x.sim.dt.path.hold.x",
+            &long[0],
+            &long[1],
+        ];
+        for a in words {
+            for b in KEYS.iter().map(|k| k.key).chain(words) {
+                if b.is_ascii() && b.len() <= 64 {
+                    assert_eq!(levenshtein_to_key(a, b), levenshtein(a, b), "{a:?} {b:?}");
+                }
+            }
+        }
+        assert!(KEYS.iter().all(|k| k.key.is_ascii() && k.key.len() <= 64));
+    }
+
+    #[test]
+    fn a_huge_unknown_key_is_answered_at_once() {
+        // Measuring a 1 MiB key against every key took seconds.
+        let t = std::time::Instant::now();
+        let e = lookup(&"soil.k_x".repeat(1 << 17)).unwrap_err();
+        assert!(t.elapsed().as_secs_f64() < 1.0, "{:?}", t.elapsed());
+        assert!(e.to_string().len() < 300, "{e}");
+        assert!(matches!(
+            e,
+            Error::UnknownKey {
+                suggestion: None,
+                ..
+            }
+        ));
+    }
+
+    #[test]
+    fn auto_substeps_are_the_fewest_stable() {
+        for dt in ["0.001", "0.002", "0.005", "0.01"] {
+            for k in ["1200", "12000", "120000"] {
+                let mut sc = Scenario::paper_moving();
+                sc.set("sim.dt", dt).unwrap();
+                sc.set("soil.k_x", k).unwrap();
+                sc.set("soil.k_y", k).unwrap();
+                sc.set("sim.substeps", "auto").unwrap();
+                let auto = sc.build().unwrap().config().substeps;
+                let fewest = (1..=400u32)
+                    .find(|&n| {
+                        sc.sim.substeps = Substeps::Fixed(n);
+                        sc.validate().is_ok()
+                    })
+                    .unwrap();
+                assert_eq!(auto, fewest, "dt {dt}, k {k}");
+            }
+        }
     }
 }

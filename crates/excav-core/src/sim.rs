@@ -1072,6 +1072,21 @@ impl Simulator {
     /// `sink`, and returns the metrics. On failure the metrics so far stay
     /// available from [`Simulator::metrics`].
     pub fn run<R: Recorder + ?Sized>(&mut self, every: u64, sink: &mut R) -> Result<Metrics> {
+        let never = std::sync::atomic::AtomicBool::new(false);
+        Ok(self
+            .run_until(every, sink, &never)?
+            .expect("a run that cannot be stopped reaches its end"))
+    }
+
+    /// [`Simulator::run`] that also stops when `stop` becomes true (polled
+    /// every 1,024 steps, well under a millisecond): `Ok(None)` then, with
+    /// the metrics so far in [`Simulator::metrics`].
+    pub fn run_until<R: Recorder + ?Sized>(
+        &mut self,
+        every: u64,
+        sink: &mut R,
+        stop: &std::sync::atomic::AtomicBool,
+    ) -> Result<Option<Metrics>> {
         let every = every.max(1);
         let mut version = u64::MAX;
         let carves = self.soil.terrain().carves();
@@ -1090,7 +1105,10 @@ impl Simulator {
             if self.k.is_multiple_of(every) {
                 emit(self, sink);
             }
+            if self.k.is_multiple_of(1024) && stop.load(std::sync::atomic::Ordering::Relaxed) {
+                return Ok(None);
+            }
         }
-        Ok(self.metrics())
+        Ok(Some(self.metrics()))
     }
 }

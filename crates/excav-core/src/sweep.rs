@@ -18,6 +18,9 @@ use std::sync::mpsc;
 
 pub use crate::rng::{SampleRng, philox4x32_10};
 
+mod stream;
+pub use stream::{FLUSH_PERIOD, MAX_PARTIAL_BYTES, ReadSample, ResumePoint, SweepCsv, sweep_meta};
+
 /// A distribution of one parameter.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Dist {
@@ -161,9 +164,12 @@ impl Vary {
             .iter()
             .map(|a| a.parse::<f64>().ok().filter(|v| v.is_finite()))
             .collect::<Option<_>>()
-            .ok_or_else(|| format!("{name} takes finite numbers"))?;
+            .ok_or_else(|| format!("{} takes finite numbers", crate::error::cut(name)))?;
         if nums.len() != 2 {
-            return Err(format!("{name} takes exactly 2 numbers"));
+            return Err(format!(
+                "{} takes exactly 2 numbers",
+                crate::error::cut(name)
+            ));
         }
         let (a, b) = (nums[0], nums[1]);
         match name {
@@ -172,7 +178,57 @@ impl Vary {
             "normal" | "lognormal" if b < 0.0 => Err(format!("{name} needs sigma >= 0")),
             "normal" => Ok(Dist::Normal(a, b)),
             "lognormal" => Ok(Dist::LogNormal(a, b)),
-            other => Err(format!("unknown distribution {other:?}")),
+            other => Err(format!(
+                "unknown distribution {:?}",
+                crate::error::cut(other)
+            )),
+        }
+    }
+
+    /// Checks that every value the distribution can draw fits the key of
+    /// `base`, before any run: a numeric distribution (and any relative one)
+    /// needs a numeric scalar key, and each `choice` value must be one the
+    /// key accepts (a word of a word key, a number of a numeric one).
+    pub fn check_against(&self, base: &Scenario) -> Result<()> {
+        let numeric = base.get_f64(&self.key).is_ok();
+        let current = base.get(&self.key).unwrap_or_default();
+        match &self.dist {
+            Dist::Choice(values) if !self.relative || numeric => {
+                for value in values {
+                    let mut sc = base.clone();
+                    if let Err(e) = sc.set(&self.key, value) {
+                        let why = match e {
+                            Error::InvalidParameter { allowed, .. } => allowed,
+                            other => other.to_string(),
+                        };
+                        return Err(Error::invalid(
+                            "--vary",
+                            self.text(),
+                            &format!("choice values that {} accepts ({value:?}: {why})", self.key),
+                        ));
+                    }
+                }
+                Ok(())
+            }
+            _ if numeric => Ok(()),
+            _ if current.contains(',') => Err(Error::invalid(
+                "--vary",
+                self.text(),
+                &format!(
+                    "a key with one number or word; {} is a vector ({current}), which a sweep \
+                     cannot draw: set it with --set {}=...",
+                    self.key, self.key
+                ),
+            )),
+            _ => Err(Error::invalid(
+                "--vary",
+                self.text(),
+                &format!(
+                    "a numeric distribution on a numeric scalar key; {} is a word key \
+                     (now {current:?}): draw it with {}=choice(WORD1,WORD2,...)",
+                    self.key, self.key
+                ),
+            )),
         }
     }
 
@@ -277,13 +333,7 @@ impl SweepSpec {
             if self.vary[..i].iter().any(|w| w.key == v.key) {
                 return Err(Error::invalid("--vary", &v.key, "each key at most once"));
             }
-            if v.relative && self.base.get_f64(&v.key).is_err() {
-                return Err(Error::invalid(
-                    "--vary",
-                    v.text(),
-                    "a relative (*) distribution on a numeric scalar key",
-                ));
-            }
+            v.check_against(&self.base)?;
         }
         for &c in &self.controllers {
             if c == ControllerKind::External {
@@ -722,8 +772,9 @@ impl Stats {
 pub struct Summary {
     /// Controllers, in order.
     pub controllers: Vec<ControllerKind>,
-    /// Per controller, per sample: metrics or None when the run failed.
-    pub metrics: Vec<Vec<Option<Metrics>>>,
+    /// Per controller, per sample: the metric values (order of
+    /// [`Metrics::NAMES`]), or None when the run failed.
+    pub metrics: Vec<Vec<Option<[f64; 14]>>>,
     /// Per controller: failed runs by status word.
     pub failures: Vec<Vec<(String, usize)>>,
 }
@@ -740,19 +791,42 @@ impl Summary {
 
     /// Adds one sample.
     pub fn add(&mut self, r: &SampleResult) {
-        for (c, run) in r.runs.iter().enumerate() {
-            match &run.result {
-                Ok(m) => self.metrics[c].push(Some(*m)),
-                Err(e) => {
+        self.add_outcomes(r.runs.iter().map(|run| match &run.result {
+            Ok(m) => Ok(m.values()),
+            Err(e) => Err(e.status()),
+        }));
+    }
+
+    /// Adds one sample read back from a CSV (a resumed sweep).
+    pub fn add_read(&mut self, r: &ReadSample) {
+        self.add_outcomes(r.runs.iter().map(|run| match run {
+            Ok(v) => Ok(*v),
+            Err((status, _)) => Err(status.as_str()),
+        }));
+    }
+
+    /// Adds one sample's outcomes, one per controller: values or status word.
+    fn add_outcomes<'a>(
+        &mut self,
+        runs: impl Iterator<Item = std::result::Result<[f64; 14], &'a str>>,
+    ) {
+        for (c, run) in runs.enumerate() {
+            match run {
+                Ok(v) => self.metrics[c].push(Some(v)),
+                Err(st) => {
                     self.metrics[c].push(None);
-                    let st = e.status().to_owned();
                     match self.failures[c].iter_mut().find(|(s, _)| *s == st) {
                         Some((_, n)) => *n += 1,
-                        None => self.failures[c].push((st, 1)),
+                        None => self.failures[c].push((st.to_owned(), 1)),
                     }
                 }
             }
         }
+    }
+
+    /// How many samples of controller index `c` succeeded.
+    pub fn succeeded(&self, c: usize) -> usize {
+        self.metrics[c].iter().flatten().count()
     }
 
     /// Statistics of metric `name` (one of [`Metrics::NAMES`]) for controller index `c`.
@@ -760,11 +834,7 @@ impl Summary {
         let Some(k) = Metrics::NAMES.iter().position(|n| *n == name) else {
             return Stats::default();
         };
-        let v: Vec<f64> = self.metrics[c]
-            .iter()
-            .flatten()
-            .map(|m| m.values()[k])
-            .collect();
+        let v: Vec<f64> = self.metrics[c].iter().flatten().map(|m| m[k]).collect();
         Stats::of(&v)
     }
 
@@ -775,7 +845,7 @@ impl Summary {
         let Some(k) = Metrics::NAMES.iter().position(|n| *n == name) else {
             return (0, f64::NAN, f64::NAN);
         };
-        let value = |m: &Option<Metrics>| m.as_ref().map(|m| m.values()[k]);
+        let value = |m: &Option<[f64; 14]>| m.map(|m| m[k]);
         paired(
             self.metrics[0]
                 .iter()

@@ -2,12 +2,12 @@
 //! of M(θ)θ̈ + C(θ,θ̇)θ̇ + G(θ) = τ − Jᵀ F_c (Eq. 7). Angles in rad: θ1
 //! absolute from +x, θ2, θ3 relative; positions in m; gravity along −y.
 
-use crate::convert::{array, fixed, rows};
+use crate::convert::{rows, short_repr};
 use crate::errors::{detached, param_err};
 use excav_core::{Arm, ArmParams, Elbow, Error};
-use nalgebra::{Vector2, Vector3};
+use nalgebra::{SVector, Vector2, Vector3};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyBool, PyBytes, PyDict, PyString};
 
 /// The planar 3-link digging arm (Table 2 defaults).
 #[pyclass(name = "Arm", frozen, module = "excav._excav")]
@@ -24,17 +24,98 @@ pub fn elbow_arg(py: Python<'_>, elbow: &str) -> PyResult<Elbow> {
         other => Err(param_err(
             py,
             Some("elbow"),
-            &format!("elbow: expected \"up\" or \"down\", got {other:?}"),
+            &format!(
+                "elbow: expected \"up\" or \"down\", got {:?}",
+                excav_core::error::cut(other)
+            ),
         )),
     }
 }
 
+/// Exactly `N` finite numbers from a sequence or iterable, reading at most
+/// `N + 1` items: an endless iterator fails at once instead of filling memory.
+fn vec_n<const N: usize>(arg: &Bound<'_, PyAny>, what: &str) -> PyResult<SVector<f64, N>> {
+    let py = arg.py();
+    let bad = || {
+        param_err(
+            py,
+            Some(what),
+            &format!(
+                "{what}: expected {N} finite numbers, got {}",
+                short_repr(arg)
+            ),
+        )
+    };
+    if arg.is_instance_of::<PyString>() || arg.is_instance_of::<PyBytes>() {
+        return Err(bad());
+    }
+    let mut out = Vec::with_capacity(N + 1);
+    for item in arg.try_iter().map_err(|_| bad())?.take(N + 1) {
+        let item = item?;
+        if item.is_instance_of::<PyBool>() || item.is_instance_of::<PyString>() {
+            return Err(bad());
+        }
+        let v: f64 = item.extract().map_err(|_| bad())?;
+        if !v.is_finite() {
+            return Err(param_err(
+                py,
+                Some(what),
+                &format!("{what}: expected finite numbers, got {v}"),
+            ));
+        }
+        out.push(v);
+    }
+    if out.len() != N {
+        let got = if out.len() > N {
+            format!("more than {N}")
+        } else {
+            out.len().to_string()
+        };
+        return Err(param_err(
+            py,
+            Some(what),
+            &format!("{what}: expected {N} numbers, got {got}"),
+        ));
+    }
+    Ok(SVector::<f64, N>::from_column_slice(&out))
+}
+
 fn q3(q: &Bound<'_, PyAny>) -> PyResult<Vector3<f64>> {
-    fixed::<3>(q, "q")
+    vec_n::<3>(q, "q")
 }
 
 fn qd3(qd: &Bound<'_, PyAny>) -> PyResult<Vector3<f64>> {
-    fixed::<3>(qd, "qd")
+    vec_n::<3>(qd, "qd")
+}
+
+/// `values` if every one is finite, else a ParameterError naming `arg`: the
+/// arm's formulas overflow for arguments this large (finite in, finite out
+/// or raise).
+fn finite<T: AsRef<[f64]>>(py: Python<'_>, method: &str, arg: &str, values: T) -> PyResult<T> {
+    if values.as_ref().iter().all(|v| v.is_finite()) {
+        Ok(values)
+    } else {
+        Err(param_err(
+            py,
+            Some(arg),
+            &format!(
+                "{method}: the result overflows (is not finite) for this {arg}; \
+                 use values of a size the arm can reach"
+            ),
+        ))
+    }
+}
+
+/// As [`finite`] for nested rows.
+fn finite_rows(
+    py: Python<'_>,
+    method: &str,
+    arg: &str,
+    m: Vec<Vec<f64>>,
+) -> PyResult<Vec<Vec<f64>>> {
+    let flat: Vec<f64> = m.iter().flatten().copied().collect();
+    finite(py, method, arg, flat)?;
+    Ok(m)
 }
 
 fn list3(v: &Vector3<f64>) -> Vec<f64> {
@@ -78,13 +159,13 @@ impl PyArm {
     ) -> PyResult<Self> {
         let mut p = ArmParams::default();
         if let Some(v) = link_mass {
-            p.link_mass = array::<3>(v, "link_mass")?;
+            p.link_mass = vec_n::<3>(v, "link_mass")?.into();
         }
         if let Some(v) = link_length {
-            p.link_length = array::<3>(v, "link_length")?;
+            p.link_length = vec_n::<3>(v, "link_length")?.into();
         }
         if let Some(v) = joint_mass {
-            p.joint_mass = array::<3>(v, "joint_mass")?;
+            p.joint_mass = vec_n::<3>(v, "joint_mass")?.into();
         }
         if let Some(v) = gravity {
             p.gravity = crate::convert::number(v, "gravity")?;
@@ -109,7 +190,7 @@ impl PyArm {
     fn fk(&self, py: Python<'_>, q: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
         let q = q3(q)?;
         let arm = &self.inner;
-        Ok(list2(&py.detach(|| arm.tip(&q))))
+        finite(py, "fk", "q", list2(&py.detach(|| arm.tip(&q))))
     }
 
     /// Positions [[x, y], ...] (m) of the base, elbow, wrist and bucket tip at q (rad).
@@ -117,21 +198,26 @@ impl PyArm {
         let q = q3(q)?;
         let arm = &self.inner;
         let pts = py.detach(|| arm.joint_positions(&q));
-        Ok(pts.iter().map(list2).collect())
+        finite_rows(py, "joint_positions", "q", pts.iter().map(list2).collect())
     }
 
     /// Tip Jacobian ∂(x, y)/∂θ at q, 2×3 nested lists (m/rad).
     fn jacobian(&self, py: Python<'_>, q: &Bound<'_, PyAny>) -> PyResult<Vec<Vec<f64>>> {
         let q = q3(q)?;
         let arm = &self.inner;
-        Ok(rows(&py.detach(|| arm.jacobian(&q))))
+        finite_rows(py, "jacobian", "q", rows(&py.detach(|| arm.jacobian(&q))))
     }
 
     /// Task Jacobian ∂(x, y, φ3)/∂θ at q (the tip Jacobian plus the bucket-angle row), 3×3.
     fn task_jacobian(&self, py: Python<'_>, q: &Bound<'_, PyAny>) -> PyResult<Vec<Vec<f64>>> {
         let q = q3(q)?;
         let arm = &self.inner;
-        Ok(rows(&py.detach(|| arm.task_jacobian(&q))))
+        finite_rows(
+            py,
+            "task_jacobian",
+            "q",
+            rows(&py.detach(|| arm.task_jacobian(&q))),
+        )
     }
 
     /// Joint angles [θ1, θ2, θ3] (rad) putting the tip at (x, y) m with bucket
@@ -149,7 +235,7 @@ impl PyArm {
         }
         let arm = &self.inner;
         match py.detach(|| arm.ik(x, y, phi, elbow)) {
-            Ok(q) => Ok(list3(&q)),
+            Ok(q) => finite(py, "ik", "x, y, phi", list3(&q)),
             Err(Error::PathUnreachable { .. }) => Err(param_err(
                 py,
                 Some("x, y, phi"),
@@ -165,7 +251,12 @@ impl PyArm {
     fn mass_matrix(&self, py: Python<'_>, q: &Bound<'_, PyAny>) -> PyResult<Vec<Vec<f64>>> {
         let q = q3(q)?;
         let arm = &self.inner;
-        Ok(rows(&py.detach(|| arm.mass_matrix(&q))))
+        finite_rows(
+            py,
+            "mass_matrix",
+            "q",
+            rows(&py.detach(|| arm.mass_matrix(&q))),
+        )
     }
 
     /// The vector C(θ, θ̇)θ̇ of Coriolis and centripetal torques (N·m).
@@ -175,7 +266,8 @@ impl PyArm {
         q: &Bound<'_, PyAny>,
         qd: &Bound<'_, PyAny>,
     ) -> PyResult<Vec<f64>> {
-        self.at_state(py, q, qd, |a, q, qd| list3(&a.coriolis(q, qd)))
+        let v = self.at_state(py, q, qd, |a, q, qd| list3(&a.coriolis(q, qd)))?;
+        finite(py, "coriolis", "qd", v)
     }
 
     /// The Coriolis matrix C(θ, θ̇) (Christoffel form, Ṁ − 2C skew), 3×3 (N·m·s).
@@ -185,14 +277,15 @@ impl PyArm {
         q: &Bound<'_, PyAny>,
         qd: &Bound<'_, PyAny>,
     ) -> PyResult<Vec<Vec<f64>>> {
-        self.at_state(py, q, qd, |a, q, qd| rows(&a.coriolis_matrix(q, qd)))
+        let m = self.at_state(py, q, qd, |a, q, qd| rows(&a.coriolis_matrix(q, qd)))?;
+        finite_rows(py, "coriolis_matrix", "qd", m)
     }
 
     /// Gravity torques G(θ) at q (N·m).
     fn gravity(&self, py: Python<'_>, q: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
         let q = q3(q)?;
         let arm = &self.inner;
-        Ok(list3(&py.detach(|| arm.gravity(&q))))
+        finite(py, "gravity", "q", list3(&py.detach(|| arm.gravity(&q))))
     }
 
     /// J̇(θ, θ̇)θ̇, the tip acceleration at zero joint acceleration, [x, y] (m/s²).
@@ -202,7 +295,8 @@ impl PyArm {
         q: &Bound<'_, PyAny>,
         qd: &Bound<'_, PyAny>,
     ) -> PyResult<Vec<f64>> {
-        self.at_state(py, q, qd, |a, q, qd| list2(&a.jdot_qdot(q, qd)))
+        let v = self.at_state(py, q, qd, |a, q, qd| list2(&a.jdot_qdot(q, qd)))?;
+        finite(py, "jdot_qdot", "qd", v)
     }
 
     /// Kinetic energy ½ θ̇ᵀ M θ̇ (J).
@@ -212,14 +306,16 @@ impl PyArm {
         q: &Bound<'_, PyAny>,
         qd: &Bound<'_, PyAny>,
     ) -> PyResult<f64> {
-        self.at_state(py, q, qd, |a, q, qd| a.kinetic_energy(q, qd))
+        let e = self.at_state(py, q, qd, |a, q, qd| a.kinetic_energy(q, qd))?;
+        Ok(finite(py, "kinetic_energy", "qd", [e])?[0])
     }
 
     /// Potential energy (J; zero with every link horizontal).
     fn potential_energy(&self, py: Python<'_>, q: &Bound<'_, PyAny>) -> PyResult<f64> {
         let q = q3(q)?;
         let arm = &self.inner;
-        Ok(py.detach(|| arm.potential_energy(&q)))
+        let e = py.detach(|| arm.potential_energy(&q));
+        Ok(finite(py, "potential_energy", "q", [e])?[0])
     }
 
     /// Joint accelerations (rad/s²) of the free arm: M θ̈ = τ − Cθ̇ − G − Jᵀ f_tip,
@@ -234,14 +330,28 @@ impl PyArm {
         f_tip: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Vec<f64>> {
         let (q, qd) = (q3(q)?, qd3(qd)?);
-        let tau = fixed::<3>(tau, "tau")?;
+        let tau = vec_n::<3>(tau, "tau")?;
         let f = match f_tip {
-            Some(f) => fixed::<2>(f, "f_tip")?,
+            Some(f) => vec_n::<2>(f, "f_tip")?,
             None => Vector2::zeros(),
         };
         let arm = &self.inner;
         match py.detach(|| arm.forward_dynamics(&q, &qd, &tau, &f)) {
-            Some(a) => Ok(list3(&a)),
+            Some(a) if a.iter().all(|v| v.is_finite()) => Ok(list3(&a)),
+            Some(_) => {
+                // Name the argument whose size overflows: the velocity
+                // terms, the tip force through Jᵀ, else the torques.
+                let (c, jf) =
+                    py.detach(|| (arm.coriolis(&q, &qd), arm.jacobian(&q).transpose() * f));
+                let arg = if !c.iter().all(|v| v.is_finite()) {
+                    "qd"
+                } else if !jf.iter().all(|v| v.is_finite()) {
+                    "f_tip"
+                } else {
+                    "tau"
+                };
+                finite(py, "forward_dynamics", arg, [f64::NAN]).map(|_| Vec::new())
+            }
             None => Err(crate::errors::ExcavError::new_err(
                 "forward_dynamics: the mass matrix is not positive definite",
             )),

@@ -96,6 +96,16 @@ impl Column {
             };
             return Ok(Py::new(py, col)?.into_any());
         }
+        let n = self.len as isize;
+        if let Ok(int) = index.cast::<pyo3::types::PyInt>()
+            && int.extract::<isize>().is_err()
+        {
+            // Beyond isize either way: out of range for any column.
+            return Err(PyIndexError::new_err(format!(
+                "column index {} out of range for length {n}",
+                excav_core::error::cut(&int.to_string())
+            )));
+        }
         let i: isize = index.extract().map_err(|_| {
             PyTypeError::new_err(format!(
                 "column indices must be integers or slices, not {}",
@@ -105,7 +115,6 @@ impl Column {
                     .map_or_else(|_| "?".to_owned(), |n| n.to_string())
             ))
         })?;
-        let n = self.len as isize;
         let j = if i < 0 { i + n } else { i };
         if !(0..n).contains(&j) {
             return Err(PyIndexError::new_err(format!(

@@ -40,8 +40,9 @@ mod _excav {
     use crate::sim::{PySimulator, Run, simulate};
     #[pymodule_export]
     use crate::sweep::{
-        _as_scenario, _check_dist, _default_vary, _parse_vary, _sweep_local, _sweep_merge,
-        _sweep_plan, _sweep_shard, SweepResult,
+        _SweepCsv, _as_scenario, _cancel_sweep, _check_dist, _default_vary, _parse_vary,
+        _sweep_csv_open, _sweep_local, _sweep_merge, _sweep_plan, _sweep_shard, _sweep_token,
+        SweepResult,
     };
 
     /// Version, the exception subclasses and the column and metric names.

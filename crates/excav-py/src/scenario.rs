@@ -213,7 +213,9 @@ impl PyScenario {
         self.inner.to_text()
     }
 
-    /// Checks every parameter against its allowed range (ParameterError naming the first bad key).
+    /// Checks the scenario as `simulate` would: ranges, resource bounds, the
+    /// path's reach, the plant step's stability (ParameterError naming the
+    /// first bad key; SimulationError if the first control step fails).
     fn validate(&self, py: Python<'_>) -> PyResult<()> {
         let sc = &self.inner;
         detached(py, || sc.validate())

@@ -7,15 +7,13 @@ use crate::convert::{fixed, integer};
 use crate::errors::{detached, nopanic, param_err, to_py};
 use crate::scenario::{PyScenario, scenario_arg};
 use excav_core::record::mcap::McapRecorder;
-use excav_core::record::{
-    AtomicFile, COLUMNS, ColumnBlock, meta_path, meta_text, push_f64, row_values,
-};
+use excav_core::record::{COLUMNS, ColumnBlock, meta_text, push_f64, row_values};
 use excav_core::{ControllerKind, Error, Metrics, Recorder, Scenario, Simulator, StepRecord};
 use pyo3::exceptions::PyKeyError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 
 /// Control steps between two checks for Ctrl-C (tens of ms of simulation).
@@ -219,13 +217,6 @@ impl Run {
     }
 }
 
-fn io_err(path: &Path, e: std::io::Error) -> Error {
-    Error::Io {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    }
-}
-
 #[pymethods]
 impl Run {
     /// Column names (the CLI's CSV header, docs/conventions.md "Names").
@@ -322,11 +313,7 @@ impl Run {
             ],
         );
         detached(py, || {
-            let mut f = AtomicFile::create(&path)?;
-            self.csv_text_into(f.writer())
-                .map_err(|e| io_err(&path, e))?;
-            f.commit()?;
-            AtomicFile::write_all(&meta_path(&path), &meta)
+            excav_core::record::write_with_meta(&path, &meta, |w| self.csv_text_into(w))
         })
     }
 
@@ -434,11 +421,41 @@ fn state_dict<'py>(py: Python<'py>, r: &StepRecord) -> PyResult<Bound<'py, PyDic
 }
 
 /// A dig stepped from Python, one control period (`sim.dt`) at a time.
-#[pyclass(name = "Simulator", module = "excav._excav")]
+///
+/// A Simulator is used from one thread at a time: a call while another
+/// thread's call is running raises `ExcavError` (status "busy") instead of
+/// waiting or corrupting the run.
+#[pyclass(name = "Simulator", module = "excav._excav", frozen)]
 pub struct PySimulator {
-    sim: Simulator,
+    live: std::sync::Mutex<Live>,
     scenario: Scenario,
+}
+
+/// What stepping changes.
+struct Live {
+    sim: Simulator,
+    /// The error that ended the run, repeated by every later step.
     failure: Option<Error>,
+}
+
+impl PySimulator {
+    /// The live simulator, or `ExcavError` if another thread is using it now.
+    fn live(&self) -> PyResult<std::sync::MutexGuard<'_, Live>> {
+        match self.live.try_lock() {
+            Ok(g) => Ok(g),
+            // A panic is caught inside the lock's holder: the state is whole.
+            Err(std::sync::TryLockError::Poisoned(p)) => Ok(p.into_inner()),
+            Err(std::sync::TryLockError::WouldBlock) => {
+                let e = crate::errors::ExcavError::new_err(
+                    "this Simulator is in use by another thread: a Simulator is stepped \
+                     from one thread at a time (give each thread its own Simulator, or \
+                     guard it with a threading.Lock)",
+                );
+                Python::attach(|py| e.value(py).setattr("status", "busy"))?;
+                Err(e)
+            }
+        }
+    }
 }
 
 #[pymethods]
@@ -458,9 +475,8 @@ impl PySimulator {
         let build = &sc;
         let sim = detached(py, || build.build())?;
         Ok(PySimulator {
-            sim,
+            live: std::sync::Mutex::new(Live { sim, failure: None }),
             scenario: sc,
-            failure: None,
         })
     }
 
@@ -470,12 +486,13 @@ impl PySimulator {
     /// the run fails (and again on every later step).
     #[pyo3(signature = (n = None, *, tau = None))]
     fn step<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         n: Option<&Bound<'_, PyAny>>,
         tau: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        if let Some(e) = &self.failure {
+        let mut live = self.live()?;
+        if let Some(e) = &live.failure {
             return Err(to_py(py, e.clone()));
         }
         let n = match n {
@@ -484,7 +501,7 @@ impl PySimulator {
         };
         if let Some(tau) = tau {
             let tau = fixed::<3>(tau, "tau")?;
-            if self.sim.controller_mut().kind() != ControllerKind::External {
+            if live.sim.controller_mut().kind() != ControllerKind::External {
                 return Err(param_err(
                     py,
                     Some("tau"),
@@ -494,12 +511,12 @@ impl PySimulator {
                     ),
                 ));
             }
-            self.sim.set_external_torque(tau);
+            live.sim.set_external_torque(tau);
         }
         let mut left = n;
-        while left > 0 && !self.sim.is_finished() {
+        while left > 0 && !live.sim.is_finished() {
             let chunk = left.min(CHUNK_STEPS);
-            let sim = &mut self.sim;
+            let sim = &mut live.sim;
             let res = nopanic(py, || {
                 for _ in 0..chunk {
                     if sim.is_finished() {
@@ -510,7 +527,7 @@ impl PySimulator {
                 Ok::<(), Error>(())
             })?;
             if let Err(e) = res {
-                self.failure = Some(e.clone());
+                live.failure = Some(e.clone());
                 return Err(to_py(py, e));
             }
             left -= chunk;
@@ -518,7 +535,7 @@ impl PySimulator {
                 py.check_signals()?;
             }
         }
-        state_dict(py, self.sim.record())
+        state_dict(py, live.sim.record())
     }
 
     /// The current step: t (s), step, q, qd (rad, rad/s), tau (N·m), tip,
@@ -526,47 +543,51 @@ impl PySimulator {
     /// depth_err (m), accommodation (m), in_soil, failures.
     #[getter]
     fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        state_dict(py, self.sim.record())
+        let live = self.live()?;
+        state_dict(py, live.sim.record())
     }
 
     /// The current record as {column: value} (the names of `Run.columns`).
     #[getter]
     fn record<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let live = self.live()?;
         let d = PyDict::new(py);
-        for (name, v) in COLUMNS.iter().zip(row_values(self.sim.record())) {
+        for (name, v) in COLUMNS.iter().zip(row_values(live.sim.record())) {
             d.set_item(*name, v)?;
         }
         Ok(d)
     }
 
-    /// True once every control period of the run is integrated.
+    /// True once the run is over: every control period integrated, or a
+    /// failure (which every later step raises again).
     #[getter]
-    fn finished(&self) -> bool {
-        self.sim.is_finished()
+    fn finished(&self) -> PyResult<bool> {
+        let live = self.live()?;
+        Ok(live.sim.is_finished() || live.failure.is_some())
     }
 
     /// Time now, s.
     #[getter]
-    fn t(&self) -> f64 {
-        self.sim.time()
+    fn t(&self) -> PyResult<f64> {
+        Ok(self.live()?.sim.time())
     }
 
     /// Control steps taken.
     #[getter]
-    fn step_index(&self) -> u64 {
-        self.sim.step_index()
+    fn step_index(&self) -> PyResult<u64> {
+        Ok(self.live()?.sim.step_index())
     }
 
     /// Control steps in the whole run.
     #[getter]
-    fn n_steps(&self) -> u64 {
-        self.sim.config().n_steps
+    fn n_steps(&self) -> PyResult<u64> {
+        Ok(self.live()?.sim.config().n_steps)
     }
 
     /// Control period, s.
     #[getter]
-    fn dt(&self) -> f64 {
-        self.sim.config().dt
+    fn dt(&self) -> PyResult<f64> {
+        Ok(self.live()?.sim.config().dt)
     }
 
     /// The controller closing the loop.
@@ -585,38 +606,41 @@ impl PySimulator {
 
     /// The arm model (for M, C, G, J in an external controller).
     #[getter]
-    fn arm(&self) -> PyArm {
-        PyArm {
-            inner: *self.sim.arm(),
-        }
+    fn arm(&self) -> PyResult<PyArm> {
+        Ok(PyArm {
+            inner: *self.live()?.sim.arm(),
+        })
     }
 
     /// Metrics so far; status is "running" before the end, then "ok", or the failure.
     #[getter]
     fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let m = self.sim.metrics();
-        match &self.failure {
+        let live = self.live()?;
+        let m = live.sim.metrics();
+        match &live.failure {
             Some(e) => metrics_dict(py, &m, e.status(), Some(&e.to_string())),
-            None if self.sim.is_finished() => metrics_dict(py, &m, "ok", None),
+            None if live.sim.is_finished() => metrics_dict(py, &m, "ok", None),
             None => metrics_dict(py, &m, "running", None),
         }
     }
 
     /// Restarts from step 0 (an external controller's torque returns to zero).
-    fn reset(&mut self, py: Python<'_>) -> PyResult<()> {
-        let sim = &mut self.sim;
+    fn reset(&self, py: Python<'_>) -> PyResult<()> {
+        let mut live = self.live()?;
+        let sim = &mut live.sim;
         detached(py, || sim.reset())?;
-        self.failure = None;
+        live.failure = None;
         Ok(())
     }
 
-    fn __repr__(&self) -> String {
-        format!(
+    fn __repr__(&self) -> PyResult<String> {
+        let live = self.live()?;
+        Ok(format!(
             "<excav.Simulator controller={} t={} s step={}/{}>",
             self.scenario.controller.name(),
-            self.sim.time(),
-            self.sim.step_index(),
-            self.sim.config().n_steps
-        )
+            live.sim.time(),
+            live.sim.step_index(),
+            live.sim.config().n_steps
+        ))
     }
 }

@@ -10,10 +10,10 @@ use crate::convert::type_name;
 use crate::errors::{detached, nopanic, param_err, to_py};
 use crate::scenario::{PyScenario, scenario_arg};
 use crate::sim::nearest;
-use excav_core::record::{AtomicFile, meta_path, meta_text};
 use excav_core::scenario::KEYS;
 use excav_core::sweep::{
-    Dist, DrawnValue, Lanes, SampleResult, Stats, SweepSpec, Vary, default_vary,
+    Dist, DrawnValue, Lanes, PlainOutcome, ReadSample, SampleResult, Stats, SweepCsv, SweepSpec,
+    Vary, default_vary, sweep_meta,
 };
 use excav_core::{ControllerKind, Error, Metrics, Scenario};
 use pyo3::IntoPyObjectExt;
@@ -31,6 +31,32 @@ const SIGNAL_POLL: Duration = Duration::from_millis(50);
 
 /// The least time between two calls of a sweep's progress callback.
 const PROGRESS_EVERY: Duration = Duration::from_millis(200);
+
+/// Sweeps cancelled by their caller (`_cancel_sweep`), by token: how a
+/// KeyboardInterrupt in the thread that waits on an executor stops the shards
+/// running in this process's worker threads, which see no signals.
+static CANCELLED: std::sync::Mutex<Vec<u64>> = std::sync::Mutex::new(Vec::new());
+
+/// The next sweep token.
+static NEXT_TOKEN: AtomicU64 = AtomicU64::new(1);
+
+fn cancelled(token: u64) -> bool {
+    CANCELLED.lock().is_ok_and(|v| v.contains(&token))
+}
+
+/// A new token for a sweep's shards (`_run_shard(..., token=)`).
+#[pyfunction]
+pub fn _sweep_token() -> u64 {
+    NEXT_TOKEN.fetch_add(1, Ordering::Relaxed)
+}
+
+/// Stops the shards of sweep `token` running in this process (within 50 ms).
+#[pyfunction]
+pub fn _cancel_sweep(token: u64) {
+    if let Ok(mut v) = CANCELLED.lock() {
+        v.push(token);
+    }
+}
 
 /// Number of metrics (`Metrics::NAMES`).
 const NMETRIC: usize = Metrics::NAMES.len();
@@ -149,6 +175,8 @@ fn run_spec(
     threads: usize,
     lanes: &str,
     progress: Option<Py<PyAny>>,
+    mut csv: Option<&mut SweepCsv>,
+    token: Option<u64>,
 ) -> PyResult<Vec<Row>> {
     let lanes = Lanes::parse("lanes", lanes).map_err(|e| to_py(py, e))?;
     let cancel = AtomicBool::new(false);
@@ -161,6 +189,9 @@ fn run_spec(
             let worker = s.spawn(move || {
                 let mut rows = Vec::with_capacity(total.min(1 << 16) as usize);
                 let complete = spec.run_lanes(threads, lanes, cancel, |r| {
+                    if let Some(csv) = csv.as_mut() {
+                        csv.push(&r);
+                    }
                     rows.push(row_of(r));
                     done.fetch_add(1, Ordering::Relaxed);
                 });
@@ -180,6 +211,11 @@ fn run_spec(
                     && (finished || told_at.elapsed() >= PROGRESS_EVERY);
                 let r = Python::attach(|py| {
                     py.check_signals()?;
+                    if token.is_some_and(cancelled) {
+                        return Err(crate::errors::ExcavError::new_err(
+                            "the sweep was cancelled by its caller",
+                        ));
+                    }
                     if report && let Some(f) = &progress {
                         f.call1(py, (n, total))?;
                     }
@@ -216,9 +252,10 @@ fn default_threads() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
 }
 
-/// Runs a whole sweep here (threads; Ctrl-C between samples).
+/// Runs a whole sweep here (threads; Ctrl-C between samples); with `csv`,
+/// streams its rows there (resuming the partial file with `resume`).
 #[pyfunction]
-#[pyo3(signature = (scenario, vary, controllers, samples, seed, threads = None, lanes = "auto", progress = None))]
+#[pyo3(signature = (scenario, vary, controllers, samples, seed, threads = None, lanes = "auto", progress = None, csv = None, resume = false))]
 #[allow(clippy::too_many_arguments)]
 pub fn _sweep_local(
     py: Python<'_>,
@@ -230,17 +267,189 @@ pub fn _sweep_local(
     threads: Option<usize>,
     lanes: &str,
     progress: Option<Py<PyAny>>,
+    csv: Option<PathBuf>,
+    resume: bool,
 ) -> PyResult<SweepResult> {
     let base = scenario_arg(scenario)?;
     let spec = spec_of(py, base, vary, &controllers, samples, seed)?;
-    let rows = run_spec(
-        py,
-        &spec,
-        threads.unwrap_or_else(default_threads).max(1),
-        lanes,
-        progress,
-    )?;
+    let threads = threads.unwrap_or_else(default_threads).max(1);
+    let Some(path) = csv else {
+        let rows = run_spec(py, &spec, threads, lanes, progress, None, None)?;
+        return SweepResult::new(py, spec, rows);
+    };
+    let (mut file, mut rows) = open_csv(py, &spec, &path, resume)?;
+    let todo = SweepSpec {
+        range: (rows.len() as u64, spec.range.1),
+        ..spec.clone()
+    };
+    if todo.range.0 < todo.range.1 {
+        match run_spec(py, &todo, threads, lanes, progress, Some(&mut file), None) {
+            Ok(more) => rows.extend(more),
+            Err(e) => return Err(interrupted(py, e, file)),
+        }
+    }
+    let command = format!(
+        "excav.sweep(scenario, samples={samples}, seed={seed}, csv={:?})",
+        path.display().to_string()
+    );
+    detached(py, || file.finish(&spec, &command))?;
     SweepResult::new(py, spec, rows)
+}
+
+/// Opens the streamed CSV of `spec` (resuming its partial file with
+/// `resume`): the handle and the samples already in it.
+fn open_csv(
+    py: Python<'_>,
+    spec: &SweepSpec,
+    path: &std::path::Path,
+    resume: bool,
+) -> PyResult<(SweepCsv, Vec<Row>)> {
+    let key = |e: Error| match e {
+        // Python's argument, not the CLI's flag.
+        Error::InvalidParameter { value, allowed, .. } => Error::InvalidParameter {
+            key: "resume".into(),
+            value,
+            allowed: allowed
+                .replace("--resume", "resume=True")
+                .replace("--csv", "csv="),
+        },
+        other => other,
+    };
+    detached(py, || {
+        let (file, earlier) = SweepCsv::open(spec, path, resume).map_err(key)?;
+        let rows = earlier
+            .into_iter()
+            .map(|r| row_of_read(spec, r))
+            .collect::<Result<Vec<_>, Error>>()?;
+        Ok((file, rows))
+    })
+}
+
+/// A sample read back from a partial CSV, as stored: the drawn values as the
+/// spec draws them, and for a run that succeeded, `t_end` = the end of its
+/// run (which the CSV does not hold: a successful run reaches its last step).
+fn row_of_read(spec: &SweepSpec, r: ReadSample) -> Result<Row, Error> {
+    let (drawn, sc) = spec.sample(r.index);
+    let mut end = None;
+    let mut runs = Vec::with_capacity(r.runs.len());
+    for run in r.runs {
+        runs.push(match run {
+            Ok(v) => {
+                let t_end = match end {
+                    Some(t) => t,
+                    None => {
+                        let sim = sc.clone()?.build()?;
+                        let t = sim.config().n_steps as f64 * sim.config().dt;
+                        end = Some(t);
+                        t
+                    }
+                };
+                Ok(MetricRow {
+                    values: v.to_vec(),
+                    t_end,
+                })
+            }
+            Err(failed) => Err(failed),
+        });
+    }
+    Ok(Row { drawn, runs })
+}
+
+/// `e` (a KeyboardInterrupt, an error of the progress callback) with the
+/// partial file kept and named in a note.
+fn interrupted(py: Python<'_>, e: PyErr, file: SweepCsv) -> PyErr {
+    if let Ok(Some(p)) = file.interrupt() {
+        let note = format!(
+            "the rows so far are in {}: the same excav.sweep(...) call with resume=True continues",
+            p.display()
+        );
+        let _ = e.value(py).call_method1("add_note", (note,));
+    }
+    e
+}
+
+/// A sweep's CSV streamed from Python while shards come back from an
+/// executor, in sample order (the core's `SweepCsv`).
+#[pyclass(module = "excav._excav")]
+pub struct _SweepCsv {
+    csv: Option<SweepCsv>,
+    spec: SweepSpec,
+}
+
+/// Opens the streamed CSV of a sharded sweep: the handle, and the samples
+/// already in the partial file (with `resume`) as a shard's plain data.
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+pub fn _sweep_csv_open<'py>(
+    py: Python<'py>,
+    scenario_text: &str,
+    vary: Vec<String>,
+    controllers: Vec<String>,
+    samples: u64,
+    seed: u64,
+    path: PathBuf,
+    resume: bool,
+) -> PyResult<(_SweepCsv, Bound<'py, PyList>)> {
+    let text = scenario_text.to_owned();
+    let base = detached(py, move || Scenario::from_text(&text, "<shard>"))?;
+    let spec = spec_of(py, base, Some(vary), &controllers, samples, seed)?;
+    let (csv, rows) = open_csv(py, &spec, &path, resume)?;
+    let part = plain_part(py, 0, &rows)?;
+    Ok((
+        _SweepCsv {
+            csv: Some(csv),
+            spec,
+        },
+        part,
+    ))
+}
+
+#[pymethods]
+impl _SweepCsv {
+    /// Appends a shard's samples (`_sweep_shard`'s plain data, in order).
+    fn push(&mut self, py: Python<'_>, part: &Bound<'_, PyAny>) -> PyResult<()> {
+        let (nvary, nctrl) = (self.spec.vary.len(), self.spec.controllers.len());
+        let Some(csv) = self.csv.as_mut() else {
+            return Err(crate::errors::ExcavError::new_err(
+                "the sweep CSV is closed",
+            ));
+        };
+        for item in part.try_iter()? {
+            let (index, row) = row_from(py, &item?, nvary, nctrl)?;
+            csv.push_plain(index, &row.drawn, plain(&self.spec.controllers, &row));
+        }
+        Ok(())
+    }
+
+    /// Keeps the partial file (an interrupted sweep): its path, or None.
+    fn interrupt(&mut self) -> Option<PathBuf> {
+        self.csv.take().and_then(|c| c.interrupt().ok().flatten())
+    }
+
+    /// Completes the file and its `.meta` (`command` for the provenance).
+    fn finish(&mut self, py: Python<'_>, command: &str) -> PyResult<()> {
+        let Some(csv) = self.csv.take() else {
+            return Err(crate::errors::ExcavError::new_err(
+                "the sweep CSV is closed",
+            ));
+        };
+        let spec = &self.spec;
+        detached(py, || csv.finish(spec, command))
+    }
+}
+
+/// A row's runs as the core's plain outcomes, with their controllers.
+fn plain<'a>(
+    controllers: &'a [ControllerKind],
+    row: &'a Row,
+) -> impl Iterator<Item = (ControllerKind, PlainOutcome<'a>)> + 'a {
+    controllers.iter().zip(&row.runs).map(|(c, run)| {
+        let res: PlainOutcome<'_> = match run {
+            Ok(m) => Ok(&m.values[..]),
+            Err((status, msg)) => Err((status.as_str(), msg.as_str())),
+        };
+        (*c, res)
+    })
 }
 
 /// Validates a sweep for sharding: returns (scenario text, `KEY=DIST` specs)
@@ -265,7 +474,7 @@ pub fn _sweep_plan(
 /// Runs samples start..end of a sweep and returns them as plain data: a list
 /// of (index, drawn values, [(metrics or None, status, message) per controller]).
 #[pyfunction]
-#[pyo3(signature = (scenario_text, vary, controllers, samples, seed, start, end, threads = 1, lanes = "auto"))]
+#[pyo3(signature = (scenario_text, vary, controllers, samples, seed, start, end, threads = 1, lanes = "auto", token = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn _sweep_shard<'py>(
     py: Python<'py>,
@@ -278,15 +487,22 @@ pub fn _sweep_shard<'py>(
     end: u64,
     threads: usize,
     lanes: &str,
+    token: Option<u64>,
 ) -> PyResult<Bound<'py, PyList>> {
     let text = scenario_text.to_owned();
     let base = detached(py, move || Scenario::from_text(&text, "<shard>"))?;
     let mut spec = spec_of(py, base, Some(vary), &controllers, samples, seed)?;
     spec.range = (start, end);
     detached(py, || spec.validate())?;
-    let rows = run_spec(py, &spec, threads.max(1), lanes, None)?;
+    let rows = run_spec(py, &spec, threads.max(1), lanes, None, None, token)?;
+    plain_part(py, start, &rows)
+}
+
+/// Rows from sample `start` on as a shard's plain data: (index, drawn
+/// values, [(metrics and t_end, or None; status; message) per controller]).
+fn plain_part<'py>(py: Python<'py>, start: u64, rows: &[Row]) -> PyResult<Bound<'py, PyList>> {
     let out = PyList::empty(py);
-    for (i, row) in (start..end).zip(&rows) {
+    for (i, row) in (start..).zip(rows) {
         let drawn = PyList::empty(py);
         for d in &row.drawn {
             match d {
@@ -535,13 +751,7 @@ impl SweepResult {
             excav_core::sweep::push_csv_rows(
                 i as u64,
                 &row.drawn,
-                self.spec.controllers.iter().zip(&row.runs).map(|(c, run)| {
-                    let res: excav_core::sweep::PlainOutcome<'_> = match run {
-                        Ok(m) => Ok(&m.values[..]),
-                        Err((status, msg)) => Err((status.as_str(), msg.as_str())),
-                    };
-                    (*c, res)
-                }),
+                plain(&self.spec.controllers, row),
                 &mut out,
             );
             w.write_all(out.as_bytes())?;
@@ -732,7 +942,31 @@ impl SweepResult {
     /// the metrics where lower is better only (`paired_metrics`: the tracking
     /// errors, peak forces and time saturated or blocked; signed quantities
     /// such as `compliance_y` are not ranked).
+    ///
+    /// If no sample of some controller succeeded, there are no statistics to
+    /// give: it raises `ExcavError` (status `"failed"`) naming the controllers
+    /// and their failures, as `excav sweep` exits 1. The `CONTROLLER.status`
+    /// and `CONTROLLER.error` columns still tell every run's fate.
     fn summary<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let none: Vec<String> = (0..self.spec.controllers.len())
+            .filter(|&c| self.stats(c, 0).n == 0)
+            .map(|c| {
+                let what: Vec<String> = self
+                    .failures(c)
+                    .iter()
+                    .map(|(w, k)| format!("{k} {w}"))
+                    .collect();
+                format!("{} ({})", self.spec.controllers[c].name(), what.join(", "))
+            })
+            .collect();
+        if !none.is_empty() {
+            let e = crate::errors::ExcavError::new_err(format!(
+                "no sample succeeded for {}: no statistics (the CONTROLLER.status and CONTROLLER.error columns tell why)",
+                none.join("; ")
+            ));
+            e.value(py).setattr("status", "failed")?;
+            return Err(e);
+        }
         let d = PyDict::new(py);
         d.set_item("controllers", self.controllers())?;
         d.set_item("samples", self.spec.samples)?;
@@ -767,10 +1001,12 @@ impl SweepResult {
                         continue;
                     }
                     let (pairs, share, med) = self.paired(c, k);
+                    // No pair where both succeeded: None, not NaN.
+                    let some = |v: f64| (pairs > 0).then_some(v);
                     let e = PyDict::new(py);
                     e.set_item("pairs", pairs)?;
-                    e.set_item("share_better", share)?;
-                    e.set_item("median_improvement", med)?;
+                    e.set_item("share_better", some(share))?;
+                    e.set_item("median_improvement", some(med))?;
                     per.set_item(name, e)?;
                 }
                 paired.set_item(kind.name(), per)?;
@@ -787,30 +1023,13 @@ impl SweepResult {
     /// vary, controllers, samples and seed (the same bytes), and `PATH.meta`.
     fn write_csv(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
         let s = &self.spec;
-        let vary_text = s.vary.iter().map(Vary::text).collect::<Vec<_>>().join(" ");
-        let extras = [
-            (
-                "command",
-                format!(
-                    "excav.sweep(scenario, samples={}, seed={}).write_csv(...)",
-                    s.samples, s.seed
-                ),
-            ),
-            ("controllers", self.controllers().join(",")),
-            ("samples", s.samples.to_string()),
-            ("seed", s.seed.to_string()),
-            ("range", format!("0..{}", s.samples)),
-            ("vary", vary_text),
-        ];
-        let meta = meta_text(&s.base.to_text(), &extras);
+        let command = format!(
+            "excav.sweep(scenario, samples={}, seed={}).write_csv(...)",
+            s.samples, s.seed
+        );
+        let meta = sweep_meta(s, Some(&command));
         detached(py, || {
-            let mut f = AtomicFile::create(&path)?;
-            self.csv_into(f.writer()).map_err(|e| Error::Io {
-                path: path.display().to_string(),
-                message: e.to_string(),
-            })?;
-            f.commit()?;
-            AtomicFile::write_all(&meta_path(&path), &meta)
+            excav_core::record::write_with_meta(&path, &meta, |w| self.csv_into(w))
         })
     }
 

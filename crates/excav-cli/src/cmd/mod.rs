@@ -21,6 +21,10 @@ pub enum Failure {
     BrokenPipe,
     /// `excav paper` found a claim not met (exit 1; already reported).
     ClaimsNotMet,
+    /// The output is printed but the command failed (exit 1): this message.
+    Reported(String),
+    /// SIGINT or SIGTERM stopped the command (exit 130): what was kept.
+    Interrupted(String),
 }
 
 impl From<Error> for Failure {
@@ -35,6 +39,11 @@ impl From<Error> for Failure {
 
 /// Runs a parsed command and maps the outcome to the exit code.
 pub fn run(c: Command) -> ExitCode {
+    if matches!(c, Command::Run(_) | Command::Paper(_) | Command::Sweep(_)) {
+        // These poll the flag and stop cleanly: no partial final file, the
+        // partial files that can be resumed or recovered kept and named.
+        excav_core::os::catch_interrupts();
+    }
     let res = match c {
         Command::Help(h) => out(&format!("{h}\n")),
         Command::Version => out(&format!("excav {}\n", excav_core::VERSION)),
@@ -43,6 +52,7 @@ pub fn run(c: Command) -> ExitCode {
         Command::ScenarioShow(a) => scenario::show(&a),
         Command::Paper(a) => paper::run(&a),
         Command::Sweep(a) => sweep::run(&a),
+        Command::McapRecover { input, output } => recover(&input, &output),
     };
     match res {
         Ok(()) | Err(Failure::BrokenPipe) => ExitCode::SUCCESS,
@@ -55,7 +65,32 @@ pub fn run(c: Command) -> ExitCode {
             ExitCode::from(1)
         }
         Err(Failure::ClaimsNotMet) => ExitCode::from(1),
+        Err(Failure::Reported(m)) => {
+            eprintln!("error: {m}");
+            ExitCode::from(1)
+        }
+        Err(Failure::Interrupted(m)) => {
+            eprintln!("excav: {m}");
+            ExitCode::from(130)
+        }
     }
+}
+
+/// `excav mcap recover IN OUT`.
+fn recover(input: &std::path::Path, output: &std::path::Path) -> Result<(), Failure> {
+    excav_core::record::check_distinct(&[("IN", input), ("OUT", output)])?;
+    let got = excav_core::record::mcap::recover(input, output)?;
+    let how = if got.truncated {
+        "up to the first record that could not be read (the chunk open when the writer stopped)"
+    } else {
+        "the whole input"
+    };
+    out(&format!(
+        "recovered {} messages and {} metadata records into {}: {how}\n",
+        got.messages,
+        got.metadata,
+        output.display()
+    ))
 }
 
 /// Writes to stdout; a closed pipe ends the command quietly.
@@ -77,6 +112,11 @@ pub fn load_scenario(a: &ScenarioArgs) -> Result<Scenario, Error> {
 }
 
 /// As [`load_scenario`], also returning a file's `meta.*` provenance lines.
+///
+/// A file is read through [`Scenario::read_text`] (at most 1 MiB, so a
+/// FIFO or `/dev/zero` given as `--scenario` fails rather than filling
+/// memory; a byte-order mark skipped), and a `meta.every` it carries is
+/// checked here, so `scenario show` rejects what `run` would.
 pub fn load_scenario_with_meta(
     a: &ScenarioArgs,
 ) -> Result<(Scenario, Vec<(String, String)>), Error> {
@@ -87,23 +127,42 @@ pub fn load_scenario_with_meta(
         (Scenario::builtin(&a.scenario)?, Vec::new())
     } else {
         let p = std::path::Path::new(&a.scenario);
-        let text = std::fs::read_to_string(p).map_err(|e| {
-            let names = excav_core::scenario::BUILTINS.map(|b| b.0).join(", ");
-            Error::invalid(
-                "--scenario",
-                &a.scenario,
-                &format!("a built-in name ({names}) or a readable scenario file ({e})"),
-            )
-        })?;
-        (
-            Scenario::from_text(&text, &a.scenario)?,
-            Scenario::meta_of_text(&text),
-        )
+        let file = std::fs::File::open(p)
+            .and_then(|f| {
+                if f.metadata()?.is_dir() {
+                    Err(std::io::Error::other("a directory"))
+                } else {
+                    Ok(f)
+                }
+            })
+            .map_err(|e| {
+                let names = excav_core::scenario::BUILTINS.map(|b| b.0).join(", ");
+                Error::invalid(
+                    "--scenario",
+                    &a.scenario,
+                    &format!("a built-in name ({names}) or a readable scenario file ({e})"),
+                )
+            })?;
+        let text = Scenario::read_text(file, &a.scenario)?;
+        let meta = Scenario::meta_of_text(&text);
+        (Scenario::from_text(&text, &a.scenario)?, meta)
     };
+    check_meta(&meta)?;
     for (k, v) in &a.sets {
         sc.set(k, v)?;
     }
     Ok((sc, meta))
+}
+
+/// Checks the `meta.*` lines the CLI reads back (`meta.every`, the CSV row
+/// interval `excav run` reuses).
+pub fn check_meta(meta: &[(String, String)]) -> Result<(), Error> {
+    for (k, v) in meta {
+        if k == "every" && !v.parse::<u64>().is_ok_and(|n| n >= 1) {
+            return Err(Error::invalid("meta.every", v, "an integer >= 1"));
+        }
+    }
+    Ok(())
 }
 
 /// The command line as one string, for provenance.

@@ -19,14 +19,28 @@ pub fn run(a: &PaperArgs) -> Result<(), Failure> {
             message: e.to_string(),
         })?;
     }
+    let interrupted = || -> Result<(), Failure> {
+        if excav_core::os::interrupted().load(std::sync::atomic::Ordering::Relaxed) {
+            Err(Failure::Interrupted(
+                "interrupted: no CSV written (any from an earlier run are as they were)".into(),
+            ))
+        } else {
+            Ok(())
+        }
+    };
+    // Every case's CSV and .meta are committed together at the end: an
+    // interrupted or failed paper run replaces none of them.
+    let mut files: Vec<AtomicFile> = Vec::new();
     let mut cases: Vec<Case> = Vec::new();
     for (scenario, controller) in CASES {
+        interrupted()?;
         let case = match &a.csv_dir {
             Some(dir) => {
                 let path = dir.join(format!("{scenario}-{}.csv", controller.name()));
                 let mut rec = CsvRecorder::create(&path)?;
+                let mut meta_file = AtomicFile::create(&meta_path(&path))?;
                 let case = paper::run_case(scenario, controller, &a.sets, a.every, &mut rec)?;
-                rec.finish()?;
+                files.push(rec.into_file()?);
                 let sc = paper::case_scenario(scenario, controller, &a.sets)?;
                 let meta = meta_text(
                     &sc.to_text(),
@@ -36,14 +50,18 @@ pub fn run(a: &PaperArgs) -> Result<(), Failure> {
                         ("every", a.every.to_string()),
                     ],
                 );
-                AtomicFile::write_all(&meta_path(&path), &meta)?;
+                meta_file.write_text(&meta)?;
+                files.push(meta_file);
                 case
             }
             None => paper::run_case(scenario, controller, &a.sets, 1000, &mut ())?,
         };
         cases.push(case);
     }
+    interrupted()?;
     let study = paper::stiffness_study(&a.sets)?;
+    interrupted()?;
+    AtomicFile::commit_all(files)?;
     let claims = paper::claims(&cases, &study);
 
     let mut s = String::from(

@@ -49,8 +49,34 @@ pub fn run(a: RunArgs) -> Result<(), Failure> {
             (every_key, n.to_string()),
         ]
     };
+    // Every output is checked (distinct, writable) before the run.
+    let csv_meta = a
+        .csv
+        .as_ref()
+        .filter(|p| !excav_core::record::is_stream(p))
+        .map(|p| meta_path(p));
+    let mut outputs: Vec<(&str, &std::path::Path)> = Vec::new();
+    if let Some(p) = &a.csv {
+        outputs.push(("--csv", p));
+    }
+    if let Some(p) = &csv_meta {
+        outputs.push(("--csv's .meta", p));
+    }
+    let mcap_partial = match &a.mcap {
+        Some(p) => Some(excav_core::record::partial_path(p)?),
+        None => None,
+    };
+    if let (Some(p), Some(q)) = (&a.mcap, &mcap_partial) {
+        outputs.push(("--mcap", p));
+        outputs.push(("--mcap's .partial", q));
+    }
+    excav_core::record::check_distinct(&outputs)?;
     let mut csv = match &a.csv {
         Some(path) => Some(CsvRecorder::create(path)?),
+        None => None,
+    };
+    let meta_file = match &csv_meta {
+        Some(p) => Some(AtomicFile::create(p)?),
         None => None,
     };
     let mut mcap = match &a.mcap {
@@ -67,26 +93,46 @@ pub fn run(a: RunArgs) -> Result<(), Failure> {
         csv: csv.as_mut().map(|r| (r, every)),
         mcap: mcap.as_mut().map(|r| (r, a.mcap_every)),
     };
-    let result = sim.run(sinks.step_gcd(), &mut sinks);
-    // On failure the recorders drop unfinished: their temporaries are removed.
-    if result.is_ok() {
-        if let Some(rec) = mcap {
-            rec.finish()?;
+    let result = sim.run_until(sinks.step_gcd(), &mut sinks, excav_core::os::interrupted());
+    let metrics = match result {
+        Ok(Some(m)) => m,
+        Ok(None) => {
+            // Interrupted: the CSV goes (unnamed until committed), the MCAP
+            // log so far stays as NAME.partial for `excav mcap recover`.
+            let mut what = format!("interrupted at t = {:.3} s", sim.time());
+            if let Some(p) = &a.csv {
+                what.push_str(&format!("; {} not written", p.display()));
+            }
+            if let (Some(rec), Some(path)) = (mcap, &a.mcap) {
+                let partial = rec.keep_partial()?;
+                what.push_str(&format!(
+                    "; the log so far is {}: `excav mcap recover {} {}` makes it a valid MCAP",
+                    partial.display(),
+                    partial.display(),
+                    path.display()
+                ));
+            }
+            return Err(Failure::Interrupted(what));
         }
-        if let (Some(rec), Some(path)) = (csv, &a.csv) {
-            rec.finish()?;
-            let meta = meta_text(&sc.to_text(), &provenance("every", every));
-            AtomicFile::write_all(&meta_path(path), &meta)?;
-        }
-    }
-    match result {
-        Ok(m) => out(&report(&a.scenario.scenario, &sc, &m, "ok")),
         Err(e) => {
+            // The recorders drop unfinished: nothing is written.
             let status = format!("{} ({e})", e.status());
             let _ = out(&report(&a.scenario.scenario, &sc, &sim.metrics(), &status));
-            Err(Failure::Simulation(e))
+            return Err(Failure::Simulation(e));
         }
+    };
+    if let Some(rec) = mcap {
+        rec.finish()?;
     }
+    if let Some(rec) = csv {
+        let mut files = vec![rec.into_file()?];
+        if let Some(mut f) = meta_file {
+            f.write_text(&meta_text(&sc.to_text(), &provenance("every", every)))?;
+            files.push(f);
+        }
+        AtomicFile::commit_all(files)?;
+    }
+    out(&report(&a.scenario.scenario, &sc, &metrics, "ok"))
 }
 
 /// The metrics table of one run.

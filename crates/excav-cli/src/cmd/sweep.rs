@@ -3,11 +3,9 @@
 use super::{Failure, command_line, load_scenario, out};
 use crate::args::ScenarioArgs;
 use crate::sweep_args::SweepArgs;
-use excav_core::record::{AtomicFile, meta_path, meta_text};
-use excav_core::sweep::{Summary, SweepSpec, Vary, csv_header, default_vary, push_sample_rows};
+use excav_core::sweep::{Summary, SweepCsv, SweepSpec, Vary, default_vary};
 use excav_core::{ControllerKind, Error};
 use std::io::{IsTerminal, Write};
-use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
 /// Builds the validated sweep spec from the arguments.
@@ -154,88 +152,102 @@ pub fn run(a: &SweepArgs) -> Result<(), Failure> {
     let threads = a
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let mut file = match &a.csv {
-        Some(p) => Some(AtomicFile::create(p)?),
-        None => None,
+    let (mut file, earlier) = match &a.csv {
+        Some(p) => {
+            let (f, earlier) = SweepCsv::open(&s, p, a.resume)?;
+            (Some(f), earlier)
+        }
+        None => (None, Vec::new()),
     };
-    let mut write_err: Option<std::io::Error> = None;
-    if let Some(f) = file.as_mut()
-        && s.range.0 == 0
-        && let Err(e) = writeln!(f.writer(), "{}", csv_header(&s))
-    {
-        write_err = Some(e);
-    }
     let mut summary = Summary::new(&s.controllers);
     let by_index =
         a.by.as_ref()
             .and_then(|k| s.vary.iter().position(|v| &v.key == k));
     let mut groups: Vec<(String, Summary)> = Vec::new();
-    let total = s.range.1 - s.range.0;
-    let mut prog = Progress::new(a.quiet, a.progress, std::io::stderr().is_terminal(), total);
-    let cancel = AtomicBool::new(false);
-    let mut done = 0u64;
-    let mut buf = String::new();
-    let t0 = Instant::now();
-    s.run_lanes(threads, a.lanes, &cancel, |r| {
-        summary.add(&r);
-        if let Some(j) = by_index {
-            let key = r.drawn[j].to_string();
-            let pos = match groups.iter().position(|(g, _)| *g == key) {
-                Some(p) => p,
-                None => {
-                    groups.push((key, Summary::new(&s.controllers)));
-                    groups.len() - 1
-                }
-            };
-            groups[pos].1.add(&r);
-        }
-        if let Some(f) = file.as_mut()
-            && write_err.is_none()
-        {
-            buf.clear();
-            push_sample_rows(&r, &mut buf);
-            if let Err(e) = f.writer().write_all(buf.as_bytes()) {
-                write_err = Some(e);
+    let group_of = |key: &str, groups: &mut Vec<(String, Summary)>| -> usize {
+        match groups.iter().position(|(g, _)| g == key) {
+            Some(p) => p,
+            None => {
+                groups.push((key.to_owned(), Summary::new(&s.controllers)));
+                groups.len() - 1
             }
         }
-        done += 1;
-        prog.tick(done);
-    });
+    };
+    for r in &earlier {
+        summary.add_read(r);
+        if let Some(j) = by_index {
+            let g = group_of(&r.drawn[j], &mut groups);
+            groups[g].1.add_read(r);
+        }
+    }
+    if !earlier.is_empty() && !a.quiet {
+        eprintln!(
+            "resuming after {} complete samples of {}",
+            earlier.len(),
+            s.range.1 - s.range.0
+        );
+    }
+    let todo = SweepSpec {
+        range: (s.range.0 + earlier.len() as u64, s.range.1),
+        ..s.clone()
+    };
+    let total = s.range.1 - s.range.0;
+    let mut prog = Progress::new(a.quiet, a.progress, std::io::stderr().is_terminal(), total);
+    let cancel = excav_core::os::interrupted();
+    let mut done = earlier.len() as u64;
+    let t0 = Instant::now();
+    let complete = todo.range.0 >= todo.range.1
+        || todo.run_lanes(threads, a.lanes, cancel, |r| {
+            summary.add(&r);
+            if let Some(j) = by_index {
+                let g = group_of(&r.drawn[j].to_string(), &mut groups);
+                groups[g].1.add(&r);
+            }
+            if let Some(f) = file.as_mut() {
+                f.push(&r);
+            }
+            done += 1;
+            prog.tick(done);
+        });
     prog.clear();
     let wall = t0.elapsed().as_secs_f64();
-    if let (Some(e), Some(p)) = (write_err, &a.csv) {
-        return Err(Failure::Input(Error::Io {
-            path: p.display().to_string(),
-            message: e.to_string(),
-        }));
-    }
-    if let (Some(f), Some(p)) = (file, &a.csv) {
-        f.commit()?;
-        let extras = [
-            ("command", command_line()),
-            (
-                "controllers",
-                s.controllers
-                    .iter()
-                    .map(|c| c.name())
-                    .collect::<Vec<_>>()
-                    .join(","),
+    if !complete {
+        let kept = match file {
+            Some(f) => f.interrupt()?,
+            None => None,
+        };
+        let how = match kept {
+            Some(p) => format!(
+                "; the rows so far are in {}: rerun the same command with --resume to continue",
+                p.display()
             ),
-            ("samples", s.samples.to_string()),
-            ("seed", s.seed.to_string()),
-            ("range", format!("{}..{}", s.range.0, s.range.1)),
-            (
-                "vary",
-                s.vary.iter().map(Vary::text).collect::<Vec<_>>().join(" "),
-            ),
-        ];
-        AtomicFile::write_all(&meta_path(p), &meta_text(&s.base.to_text(), &extras))?;
+            None => String::new(),
+        };
+        return Err(Failure::Interrupted(format!(
+            "interrupted after {done} of {total} samples{how}"
+        )));
     }
-    let mut text = report(a, &s, &summary, wall, threads);
+    if let Some(f) = file {
+        f.finish(&s, &command_line())?;
+    }
+    let ran = todo.range.1.saturating_sub(todo.range.0);
+    let mut text = report(a, &s, &summary, (wall, ran), threads);
     if let Some(by) = &a.by {
         text.push_str(&grouped(by, &s, &mut groups));
     }
-    out(&text)
+    out(&text)?;
+    let none: Vec<&str> = (0..s.controllers.len())
+        .filter(|&c| summary.succeeded(c) == 0)
+        .map(|c| s.controllers[c].name())
+        .collect();
+    if none.is_empty() {
+        Ok(())
+    } else {
+        Err(Failure::Reported(format!(
+            "no sample succeeded for {}: see the failed runs above",
+            none.join(", ")
+        )))
+    }
 }
 
 /// The summary per drawn value of the `--by` key.
@@ -252,6 +264,15 @@ fn grouped(by: &str, s: &SweepSpec, groups: &mut [(String, Summary)]) -> String 
         for (c, kind) in s.controllers.iter().enumerate() {
             let m = sum.stats(c, "max_depth_err");
             let r = sum.stats(c, "rms_depth_err");
+            if m.n == 0 {
+                o.push_str(&format!(
+                    "{:>14} {:<12} {:>5} no sample succeeded\n",
+                    g,
+                    kind.name(),
+                    0
+                ));
+                continue;
+            }
             o.push_str(&format!(
                 "{:>14} {:<12} {:>5} {:>10.3}cm {:>10.3}cm {:>10.3}cm {:>10.3}cm\n",
                 g,
@@ -267,9 +288,15 @@ fn grouped(by: &str, s: &SweepSpec, groups: &mut [(String, Summary)]) -> String 
     o
 }
 
-/// The summary table.
-pub fn report(a: &SweepArgs, s: &SweepSpec, sum: &Summary, wall: f64, threads: usize) -> String {
-    let n = s.range.1 - s.range.0;
+/// The summary table; `(wall, ran)`: the seconds this process took and the
+/// samples it ran in them (fewer than the range after a resume).
+pub fn report(
+    a: &SweepArgs,
+    s: &SweepSpec,
+    sum: &Summary,
+    (wall, n): (f64, u64),
+    threads: usize,
+) -> String {
     let mut o = format!(
         "excav sweep: scenario {}, samples {}..{} of {}, seed {}, {} thread(s) x {}, {:.1} s ({:.0} runs/s)\n",
         a.scenario,
@@ -298,6 +325,19 @@ pub fn report(a: &SweepArgs, s: &SweepSpec, sum: &Summary, wall: f64, threads: u
         "controller", "metric", "ok", "mean", "std", "p5", "p50", "p95"
     ));
     for (c, kind) in s.controllers.iter().enumerate() {
+        let failed: usize = sum.failures[c].iter().map(|(_, k)| k).sum();
+        let what = sum.failures[c]
+            .iter()
+            .map(|(w, k)| format!("{k} {w}"))
+            .collect::<Vec<_>>()
+            .join(", ");
+        if sum.succeeded(c) == 0 {
+            o.push_str(&format!(
+                "{:<12} no sample succeeded: {failed} of {n} failed ({what}); no statistics\n",
+                kind.name(),
+            ));
+            continue;
+        }
         for (name, unit, scale) in metrics {
             let st = sum.stats(c, name);
             let label = if unit.is_empty() {
@@ -317,17 +357,8 @@ pub fn report(a: &SweepArgs, s: &SweepSpec, sum: &Summary, wall: f64, threads: u
                 st.p95 * scale
             ));
         }
-        let failed: usize = sum.failures[c].iter().map(|(_, k)| k).sum();
         if failed > 0 {
-            let what: Vec<String> = sum.failures[c]
-                .iter()
-                .map(|(w, k)| format!("{k} {w}"))
-                .collect();
-            o.push_str(&format!(
-                "{:<12} failed runs: {}\n",
-                kind.name(),
-                what.join(", ")
-            ));
+            o.push_str(&format!("{:<12} failed runs: {what}\n", kind.name()));
         }
     }
     if s.controllers.len() > 1 {
@@ -338,6 +369,13 @@ pub fn report(a: &SweepArgs, s: &SweepSpec, sum: &Summary, wall: f64, threads: u
         for (c, kind) in s.controllers.iter().enumerate().skip(1) {
             for (name, unit, scale) in &metrics[..3] {
                 let (pairs, share, med) = sum.paired(c, name);
+                if pairs == 0 {
+                    o.push_str(&format!(
+                        "  {:<11} against {base} on {name}: no sample where both succeeded\n",
+                        kind.name()
+                    ));
+                    continue;
+                }
                 o.push_str(&format!(
                     "  {:<11} beats {base} on {:<14} in {:5.1}% of {pairs} samples; median improvement {:.3} {unit}\n",
                     kind.name(),

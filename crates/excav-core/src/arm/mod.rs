@@ -528,28 +528,42 @@ fn congruence(a: &Matrix3<f64>) -> Matrix3<f64> {
 }
 
 impl Arm {
-    /// Builds the arm, checking that every mass is ≥ 0 and finite, every
-    /// link length and link mass > 0, and gravity finite and ≥ 0.
+    /// Builds the arm, checking that every link mass is in (0, 1e9] kg, every
+    /// joint mass in [0, 1e9] kg, every link length in [1e-6, 1e6] m and
+    /// gravity in [0, 1e6] m/s²: bounds far outside any arm, that keep every
+    /// coefficient of M, C and G (products such as m l²) finite.
     pub fn try_new(params: ArmParams) -> Result<Self> {
         for k in 0..3 {
             let m = params.link_mass[k];
-            if !(m.is_finite() && m > 0.0) {
-                return Err(Error::invalid("arm.link_mass", m, "finite masses > 0 kg"));
+            if !(m > 0.0 && m <= 1e9) {
+                return Err(Error::invalid(
+                    "arm.link_mass",
+                    m,
+                    "masses > 0 and at most 1e9 kg",
+                ));
             }
             let l = params.link_length[k];
-            if !(l.is_finite() && l > 0.0) {
-                return Err(Error::invalid("arm.link_length", l, "finite lengths > 0 m"));
+            if !((1e-6..=1e6).contains(&l)) {
+                return Err(Error::invalid(
+                    "arm.link_length",
+                    l,
+                    "lengths from 1e-6 to 1e6 m",
+                ));
             }
             let j = params.joint_mass[k];
-            if !(j.is_finite() && j >= 0.0) {
-                return Err(Error::invalid("arm.joint_mass", j, "finite masses >= 0 kg"));
+            if !((0.0..=1e9).contains(&j)) {
+                return Err(Error::invalid(
+                    "arm.joint_mass",
+                    j,
+                    "masses from 0 to 1e9 kg",
+                ));
             }
         }
-        if !(params.gravity.is_finite() && params.gravity >= 0.0) {
+        if !((0.0..=1e6).contains(&params.gravity)) {
             return Err(Error::invalid(
                 "arm.gravity",
                 params.gravity,
-                "a finite number >= 0 m/s^2",
+                "a number from 0 to 1e6 m/s^2",
             ));
         }
         let [m1, m2, m3] = params.link_mass;

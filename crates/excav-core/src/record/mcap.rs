@@ -1,6 +1,7 @@
 //! MCAP logs of a run for Foxglove (feature `mcap`): JSON messages with
 //! `jsonschema` schemas, zstd chunks, the run's provenance as metadata, written
-//! to `PATH.tmp.PID` and renamed when finished.
+//! to `PATH.partial` and renamed when finished; [`recover`] makes a valid
+//! file of every complete chunk of a log whose writer was killed.
 //!
 //! # Channels (one message each per recorded step)
 //!
@@ -30,7 +31,7 @@
 //! θ2), bucket (l2 along stick x, θ3), tip (l3 along bucket x).
 
 use super::json::Json;
-use super::{AtomicFile, COLUMNS, row_values};
+use super::{AtomicFile, COLUMNS, PartialFile, row_values};
 use crate::arm::Arm;
 use crate::error::{Error, Result};
 use crate::sim::{Recorder, Simulator, StepRecord};
@@ -789,11 +790,122 @@ impl SceneLines {
 }
 
 // ---------------------------------------------------------------------------
+// Recovery
+// ---------------------------------------------------------------------------
+
+/// What [`recover`] kept.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Recovered {
+    /// Messages copied.
+    pub messages: u64,
+    /// Metadata records copied (excav's provenance among them).
+    pub metadata: u64,
+    /// Whether reading stopped at a record it could not read (the usual end
+    /// of a killed log: the chunk that was still open), not at the file's end.
+    pub truncated: bool,
+}
+
+/// Writes to `output` (atomically) a valid, indexed MCAP with every schema,
+/// channel, metadata record and message of `input` up to the first record
+/// that cannot be read: for a log whose writer was killed, every complete
+/// chunk. A complete input is copied whole.
+pub fn recover(input: &Path, output: &Path) -> Result<Recovered> {
+    use ::mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    use std::io::Read;
+    let in_err = |e: std::io::Error| Error::Io {
+        path: input.display().to_string(),
+        message: e.to_string(),
+    };
+    let mut src = std::io::BufReader::new(std::fs::File::open(input).map_err(in_err)?);
+    let mut file = AtomicFile::create(output)?;
+    let err = |e| mcap_err(output, e);
+    let mut w = WriteOptions::new()
+        .compression(Some(Compression::Zstd))
+        .compression_threads(0)
+        .library(format!("excav {} (recovered)", crate::VERSION))
+        .create(file.writer())
+        .map_err(err)?;
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_skip_end_magic(true)
+            .with_record_length_limit(1 << 30),
+    );
+    let mut got = Recovered {
+        messages: 0,
+        metadata: 0,
+        truncated: false,
+    };
+    let mut magic = false;
+    while let Some(event) = reader.next_event() {
+        let record = match event {
+            Ok(LinearReadEvent::ReadRequest(n)) => {
+                let read = loop {
+                    match src.read(reader.insert(n)) {
+                        Ok(k) => break k,
+                        Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                        Err(e) => return Err(in_err(e)),
+                    }
+                };
+                reader.notify_read(read);
+                continue;
+            }
+            Ok(LinearReadEvent::Record { data, opcode }) => ::mcap::parse_record(opcode, data),
+            Err(e) => Err(e),
+        };
+        let record = match record {
+            Ok(r) => r,
+            Err(_) if magic => {
+                got.truncated = true;
+                break;
+            }
+            Err(e) => {
+                return Err(Error::Io {
+                    path: input.display().to_string(),
+                    message: format!("not an MCAP file ({e})"),
+                });
+            }
+        };
+        magic = true;
+        use ::mcap::records::Record;
+        match record {
+            Record::Schema { header, data } => {
+                w.add_schema_with_id(header.id, &header.name, &header.encoding, &data)
+                    .map_err(err)?;
+            }
+            Record::Channel(c) => {
+                w.add_channel_with_id(
+                    c.id,
+                    c.schema_id,
+                    &c.topic,
+                    &c.message_encoding,
+                    &c.metadata,
+                )
+                .map_err(err)?;
+            }
+            Record::Message { header, data } => {
+                w.write_to_known_channel(&header, &data).map_err(err)?;
+                got.messages += 1;
+            }
+            Record::Metadata(m) => {
+                w.write_metadata(&m).map_err(err)?;
+                got.metadata += 1;
+            }
+            Record::DataEnd(_) => break,
+            _ => {}
+        }
+    }
+    w.finish().map_err(err)?;
+    drop(w);
+    file.commit()?;
+    Ok(got)
+}
+
+// ---------------------------------------------------------------------------
 // The recorder
 // ---------------------------------------------------------------------------
 
-/// The temporary file as the MCAP writer's seekable sink.
-struct Sink(AtomicFile);
+/// The partial file as the MCAP writer's seekable sink.
+struct Sink(PartialFile);
 
 impl Write for Sink {
     fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
@@ -817,8 +929,10 @@ impl Seek for Sink {
 
 /// Streams step records to an MCAP file for Foxglove (see the module docs).
 ///
-/// The file is written to `PATH.tmp.PID`; [`McapRecorder::finish`] completes
-/// and renames it; dropped unfinished (a failed run), the temporary is removed.
+/// The file is written to `PATH.partial`; [`McapRecorder::finish`] completes
+/// and renames it. Dropped unfinished (a failed run), the partial file is
+/// removed; [`McapRecorder::keep_partial`] keeps it for [`recover`] (an
+/// interrupted run), as does a kill.
 pub struct McapRecorder {
     w: Option<Writer<Sink>>,
     path: PathBuf,
@@ -835,7 +949,14 @@ pub struct McapRecorder {
     surface: Vec<[f64; 3]>,
     /// The log time of simulated t = 0, Unix ns.
     start_ns: u64,
+    /// The simulated time at which the open chunk is ended, s.
+    next_chunk_t: f64,
 }
+
+/// Simulated time per MCAP chunk, s: the writer ends a chunk (and flushes it
+/// to the OS) each simulated second, so the boundaries are the same on every
+/// run and a killed run's log is complete up to its last whole second.
+pub const CHUNK_PERIOD_S: f64 = 1.0;
 
 impl std::fmt::Debug for McapRecorder {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -866,7 +987,7 @@ impl McapRecorder {
         scenario_text: &str,
         provenance: &[(&str, String)],
     ) -> Result<Self> {
-        let file = AtomicFile::create(path)?;
+        let file = PartialFile::create(path)?;
         let err = |e| mcap_err(path, e);
         let mut w = WriteOptions::new()
             .compression(Some(Compression::Zstd))
@@ -913,6 +1034,7 @@ impl McapRecorder {
             lines,
             surface: Vec::new(),
             start_ns: 0,
+            next_chunk_t: CHUNK_PERIOD_S,
             ids,
             cols,
             seq: 0,
@@ -953,7 +1075,17 @@ impl McapRecorder {
         }
         let mut w = self.w.take().expect("writer present until finish");
         w.finish().map_err(|e| mcap_err(&self.path, e))?;
-        w.into_inner().0.commit()
+        w.into_inner().0.finish()
+    }
+
+    /// Stops here and keeps `PATH.partial`, its open chunk ended and flushed
+    /// (no summary: [`recover`] completes it); returns its path.
+    pub fn keep_partial(mut self) -> Result<std::path::PathBuf> {
+        let mut w = self.w.take().expect("writer present until finish");
+        w.flush().map_err(|e| mcap_err(&self.path, e))?;
+        let mut sink = w.into_inner();
+        sink.0.flush()?;
+        Ok(sink.0.partial().to_path_buf())
     }
 
     /// Writes the message in `self.json` on channel `k`, or latches the error.
@@ -1190,14 +1322,21 @@ impl Recorder for McapRecorder {
         self.write_scene(s, r);
         self.send(5, t_ns);
         self.seq = self.seq.wrapping_add(1);
+        if r.t >= self.next_chunk_t && self.err.is_none() {
+            self.next_chunk_t = (r.t / CHUNK_PERIOD_S).floor() * CHUNK_PERIOD_S + CHUNK_PERIOD_S;
+            let w = self.w.as_mut().expect("writer present until finish");
+            if let Err(e) = w.flush() {
+                self.err = Some(mcap_err(&self.path, e));
+            }
+        }
     }
 }
 
 impl Drop for McapRecorder {
     fn drop(&mut self) {
-        // Unfinished: skip the summary; dropping the sink removes the temporary.
+        // Unfinished (a failed run): skip the summary and remove the partial file.
         if let Some(w) = self.w.take() {
-            drop(w.into_inner());
+            w.into_inner().0.discard();
         }
     }
 }

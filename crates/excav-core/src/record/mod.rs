@@ -1,16 +1,19 @@
 //! Recorders and writers shared by the CLI and Python: the CSV columns of
-//! docs/conventions.md "Names", atomic files (written to a temporary name, renamed when
-//! complete), and `.meta` provenance sidecars.
+//! docs/conventions.md "Names", crash-safe output files ([`AtomicFile`],
+//! [`PartialFile`]), and `.meta` provenance sidecars.
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::sim::{Recorder, StepRecord};
-use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
+mod file;
 pub mod json;
 #[cfg(feature = "mcap")]
 pub mod mcap;
+
+use file::io_err;
+pub use file::{AtomicFile, PartialFile, check_distinct, is_stream, partial_path, write_with_meta};
 
 /// Column names of a run's CSV, MCAP fields and Python columns, in order.
 pub const COLUMNS: [&str; 39] = [
@@ -101,78 +104,6 @@ pub fn row_values(r: &StepRecord) -> [f64; COLUMNS.len()] {
     ]
 }
 
-/// A file written under a temporary name and renamed into place by
-/// [`AtomicFile::commit`]; dropped uncommitted, the temporary is removed.
-#[derive(Debug)]
-pub struct AtomicFile {
-    path: PathBuf,
-    tmp: PathBuf,
-    w: Option<BufWriter<File>>,
-}
-
-fn io_err(path: &Path, e: std::io::Error) -> Error {
-    Error::Io {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    }
-}
-
-impl AtomicFile {
-    /// Creates `PATH.tmp.PID` next to `path`.
-    pub fn create(path: &Path) -> Result<Self> {
-        let mut name = path.file_name().unwrap_or_default().to_os_string();
-        name.push(format!(".tmp.{}", std::process::id()));
-        let tmp = path.with_file_name(name);
-        let f = File::create(&tmp).map_err(|e| io_err(path, e))?;
-        Ok(AtomicFile {
-            path: path.to_path_buf(),
-            tmp,
-            w: Some(BufWriter::new(f)),
-        })
-    }
-
-    /// The buffered writer of the temporary file.
-    pub fn writer(&mut self) -> &mut BufWriter<File> {
-        self.w.as_mut().expect("writer present until commit")
-    }
-
-    /// Flushes, syncs and renames the temporary to the final path.
-    pub fn commit(mut self) -> Result<()> {
-        let w = self.w.take().expect("writer present until commit");
-        let f = w
-            .into_inner()
-            .map_err(|e| io_err(&self.path, e.into_error()))?;
-        let res = f
-            .sync_all()
-            .and_then(|_| {
-                drop(f);
-                std::fs::rename(&self.tmp, &self.path)
-            })
-            .map_err(|e| io_err(&self.path, e));
-        if res.is_err() {
-            let _ = std::fs::remove_file(&self.tmp);
-        }
-        res
-    }
-
-    /// Writes a whole text file atomically.
-    pub fn write_all(path: &Path, text: &str) -> Result<()> {
-        let mut f = Self::create(path)?;
-        f.writer()
-            .write_all(text.as_bytes())
-            .map_err(|e| io_err(path, e))?;
-        f.commit()
-    }
-}
-
-impl Drop for AtomicFile {
-    fn drop(&mut self) {
-        if self.w.take().is_some() {
-            let _ = std::fs::remove_file(&self.tmp);
-        }
-    }
-}
-
 /// Streams step records to a CSV file with the [`COLUMNS`] header.
 #[derive(Debug)]
 pub struct CsvRecorder {
@@ -195,10 +126,16 @@ impl CsvRecorder {
 
     /// Finishes the file: the first write error, if any, or the rename.
     pub fn finish(self) -> Result<()> {
-        if let Some(e) = self.err {
-            return Err(io_err(&self.file.path.clone(), e));
+        self.into_file()?.commit()
+    }
+
+    /// The written, uncommitted file (to commit with others,
+    /// [`AtomicFile::commit_all`]), or the first write error.
+    pub fn into_file(self) -> Result<AtomicFile> {
+        match self.err {
+            Some(e) => Err(io_err(self.file.path(), e)),
+            None => Ok(self.file),
         }
-        self.file.commit()
     }
 }
 
@@ -237,10 +174,20 @@ pub struct ColumnBlock {
     rows: usize,
 }
 
+/// The largest [`ColumnBlock`], bytes (2 GiB, about 6.9 million records:
+/// 1.9 h of simulated time at every control step of 1 ms). Checked before
+/// allocating, since an over-committing allocator grants more than it can
+/// back and the process is killed only when the block is filled.
+pub const MAX_COLUMN_BYTES: usize = 2 << 30;
+
 impl ColumnBlock {
-    /// A zeroed block for up to `capacity` records; `None` if it does not fit in memory.
+    /// A zeroed block for up to `capacity` records; `None` if it is over
+    /// [`MAX_COLUMN_BYTES`] or does not fit in memory.
     pub fn try_new(capacity: usize) -> Option<Self> {
         let len = capacity.checked_mul(COLUMNS.len())?;
+        if len.checked_mul(std::mem::size_of::<f64>())? > MAX_COLUMN_BYTES {
+            return None;
+        }
         let mut block = Vec::new();
         block.try_reserve_exact(len).ok()?;
         block.resize(len, 0.0);

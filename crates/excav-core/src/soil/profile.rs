@@ -225,6 +225,9 @@ impl Terrain {
     pub fn new(ground_y: f64, points: &[f64], carve: bool, x_lo: f64, x_hi: f64) -> Self {
         let n = (((x_hi - x_lo) / GRID_DX).ceil() as usize + 1).max(2);
         let pts: Vec<(f64, f64)> = points.chunks_exact(2).map(|c| (c[0], c[1])).collect();
+        // The grid's x increase, so the segment searched for only moves on:
+        // linear in grid points + surface points, however long the surface.
+        let seg = std::cell::Cell::new(0usize);
         let height = |x: f64| -> f64 {
             if pts.is_empty() {
                 return ground_y;
@@ -232,11 +235,15 @@ impl Terrain {
             if x <= pts[0].0 {
                 return pts[0].1;
             }
-            for w in pts.windows(2) {
-                if x <= w[1].0 {
-                    let t = (x - w[0].0) / (w[1].0 - w[0].0);
-                    return w[0].1 + t * (w[1].1 - w[0].1);
-                }
+            let mut i = seg.get();
+            while i + 1 < pts.len() && x > pts[i + 1].0 {
+                i += 1;
+            }
+            seg.set(i);
+            if i + 1 < pts.len() {
+                let (a, b) = (pts[i], pts[i + 1]);
+                let t = (x - a.0) / (b.0 - a.0);
+                return a.1 + t * (b.1 - a.1);
             }
             pts[pts.len() - 1].1
         };

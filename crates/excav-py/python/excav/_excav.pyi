@@ -21,10 +21,14 @@ __all__ = [
     "_check_dist",
     "_default_vary",
     "_parse_vary",
+    "_SweepCsv",
+    "_cancel_sweep",
+    "_sweep_csv_open",
     "_sweep_local",
     "_sweep_merge",
     "_sweep_plan",
     "_sweep_shard",
+    "_sweep_token",
     "builtin_scenarios",
     "__version__",
     "ParameterError",
@@ -252,7 +256,27 @@ def _sweep_local(
     threads: Optional[int] = None,
     lanes: str = "auto",
     progress: Optional[Callable[[int, int], Any]] = None,
+    csv: Optional[str] = None,
+    resume: bool = False,
 ) -> SweepResult: ...
+def _sweep_token() -> int: ...
+def _cancel_sweep(token: int) -> None: ...
+
+@final
+class _SweepCsv:
+    def push(self, part: Any) -> None: ...
+    def interrupt(self) -> Optional[str]: ...
+    def finish(self, command: str) -> None: ...
+
+def _sweep_csv_open(
+    scenario_text: str,
+    vary: list[str],
+    controllers: list[str],
+    samples: int,
+    seed: int,
+    path: str,
+    resume: bool,
+) -> tuple[_SweepCsv, list[Any]]: ...
 def _sweep_plan(
     scenario: _ScenarioArg,
     vary: Optional[list[str]],
@@ -270,6 +294,7 @@ def _sweep_shard(
     end: int,
     threads: int = 1,
     lanes: str = "auto",
+    token: Optional[int] = None,
 ) -> list[tuple[int, list[Union[float, str]], list[tuple[Optional[list[float]], str, Optional[str]]]]]: ...
 def _sweep_merge(
     scenario_text: str,

@@ -29,10 +29,13 @@ def _run_shard(
     end: int,
     threads: int = 1,
     lanes: str = "auto",
+    token: Optional[int] = None,
 ) -> List[Sample]:
     """Runs samples ``start..end`` of the sweep (scenario text, ``KEY=DIST``
     specs, controller names, total samples, seed) on ``threads`` threads of
-    ``lanes`` digs in lockstep ("auto" or a width).
+    ``lanes`` digs in lockstep ("auto" or a width). ``token`` names the
+    sweep, whose caller stops the shards running in its own process with
+    ``_excav._cancel_sweep(token)`` (elsewhere it has no effect).
 
     Returns, per sample, ``(index, drawn values, [(metrics or None, status,
     error message or None) per controller])``; metrics are the values of
@@ -48,4 +51,5 @@ def _run_shard(
         end,
         threads,
         lanes,
+        token,
     )

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import math
+import os
 import sys
 import time
 from typing import Any, Callable, List, Optional, Sequence, TextIO, Tuple, Union, cast
@@ -100,6 +101,37 @@ class ProgressBar:
         self.stream.flush()
 
 
+def _timeout(timeout: Any) -> Optional[float]:
+    """``timeout`` in seconds (a finite number > 0), or None to wait."""
+    if timeout is None:
+        return None
+    if isinstance(timeout, bool) or not isinstance(timeout, (int, float)):
+        raise _excav.ParameterError(
+            f"timeout: expected None or a number of seconds > 0, got {timeout!r}"
+        )
+    t = float(timeout)
+    if not (math.isfinite(t) and t > 0):
+        raise _excav.ParameterError(
+            f"timeout: expected None or a finite number of seconds > 0, got {timeout!r}"
+        )
+    return t
+
+
+def _csv_path(csv: Any, resume: Any) -> Optional[str]:
+    """``csv`` as a path string (or None), checked with ``resume``."""
+    if not isinstance(resume, bool):
+        raise _excav.ParameterError(f"resume: expected True or False, got {resume!r}")
+    if csv is None:
+        if resume:
+            raise _excav.ParameterError(
+                "resume: resume=True continues the partial file of csv=PATH: give the same csv"
+            )
+        return None
+    if not isinstance(csv, (str, os.PathLike)):
+        raise TypeError(f"csv: expected a path (str or os.PathLike), got {type(csv).__name__}")
+    return os.fspath(csv)
+
+
 def _progress(progress: Any) -> Optional[Callable[[int, int], Any]]:
     """``progress`` as a callable (done, total), or None."""
     if progress is None or progress is False:
@@ -126,6 +158,8 @@ def sweep(
     shards: Optional[int] = None,
     timeout: Optional[float] = None,
     progress: Union[bool, Callable[[int, int], Any], None] = None,
+    csv: Union[str, "os.PathLike[str]", None] = None,
+    resume: bool = False,
 ) -> "_excav.SweepResult":
     """Runs every controller on the same random soils and returns a SweepResult.
 
@@ -156,12 +190,25 @@ def sweep(
       called with (samples done, total) from the calling thread as the count
       moves (at most every 0.2 s locally; as each shard ends on an
       executor) and once at the end. An exception it raises stops the sweep.
+    - ``csv``: a path: the rows of ``excav sweep --csv`` (the same bytes) are
+      streamed in sample order to ``PATH.partial``, handed to the OS every
+      2 s, and renamed ``PATH`` (with ``PATH.meta``) when the sweep is
+      complete. An interrupted or killed sweep keeps ``PATH.partial``.
+    - ``resume``: with ``csv``, continue the interrupted sweep of ``PATH``
+      from the last complete sample of ``PATH.partial``; the same arguments
+      are required (a partial file written by another sweep is refused, with
+      the difference), and the result and the file equal an uninterrupted
+      sweep's.
 
-    Ctrl-C interrupts a local sweep within about a second (KeyboardInterrupt);
-    on an executor it cancels the shards not yet started.
+    Ctrl-C interrupts a sweep within about a second (KeyboardInterrupt), here
+    or on an executor: the shards not yet started are cancelled, those
+    running in this process's threads stop, and with ``csv`` the rows so far
+    stay in ``PATH.partial`` (the exception's note says so).
     """
     specs = vary_specs(vary)
     names = _controllers(controllers)
+    timeout = _timeout(timeout)
+    csv_path = _csv_path(csv, resume)
     samples = _int("samples", samples, 1)
     seed = _int("seed", seed, 0, 2**64 - 1)
     if threads is not None:
@@ -171,7 +218,9 @@ def sweep(
     if executor is None:
         if shards is not None:
             raise _excav.ParameterError("shards: only with an executor")
-        return _excav._sweep_local(scenario, specs, names, samples, seed, threads, lanes, report)
+        return _excav._sweep_local(
+            scenario, specs, names, samples, seed, threads, lanes, report, csv_path, resume
+        )
     if not isinstance(executor, cf.Executor) and not hasattr(executor, "submit"):
         raise TypeError(f"executor: expected a concurrent.futures.Executor, got {type(executor).__name__}")
     text, canonical = _excav._sweep_plan(scenario, specs, names, samples, seed)
@@ -180,25 +229,78 @@ def sweep(
         shards = 4 * w if w else 8
     shards = _int("shards", shards, 1)
     per_shard = threads or 1
+    parts: List[Any] = []
+    first = 0
+    stream = None
+    if csv_path is not None:
+        stream, earlier = _excav._sweep_csv_open(
+            text, canonical, names, samples, seed, csv_path, resume
+        )
+        parts.append(earlier)
+        first = len(earlier)
+    token = _excav._sweep_token()
     futures: List["cf.Future[Any]"] = []
     try:
-        for a, b in _bounds(samples, shards):
+        for a, b in _bounds(samples - first, shards):
             futures.append(
                 executor.submit(
-                    _run_shard, text, canonical, names, samples, seed, a, b, per_shard, lanes
+                    _run_shard,
+                    text,
+                    canonical,
+                    names,
+                    samples,
+                    seed,
+                    first + a,
+                    first + b,
+                    per_shard,
+                    lanes,
+                    token,
                 )
             )
         deadline = None if timeout is None else time.monotonic() + timeout
-        parts = []
-        done = 0
+        done = first
         for f in futures:
-            left = None if deadline is None else max(0.0, deadline - time.monotonic())
-            parts.append(f.result(timeout=left))
+            parts.append(_wait(f, deadline))
+            if stream is not None:
+                stream.push(parts[-1])
             if report is not None:
                 done += len(parts[-1])
                 report(done, samples)
-    except BaseException:
+    except BaseException as e:
         for f in futures:
             f.cancel()
+        # Shards already running in this process's threads stop too.
+        _excav._cancel_sweep(token)
+        if stream is not None:
+            kept = stream.interrupt()
+            if kept is not None:
+                e.add_note(
+                    f"the rows so far are in {kept}: the same excav.sweep(...) call "
+                    "with resume=True continues"
+                )
         raise
+    if stream is not None:
+        stream.finish(
+            f"excav.sweep(scenario, samples={samples}, seed={seed}, csv={csv_path!r}, executor=...)"
+        )
     return _excav._sweep_merge(text, canonical, names, samples, seed, parts)
+
+
+#: How often a sweep waiting on an executor looks for Ctrl-C and its deadline, s.
+_POLL = 0.1
+
+
+def _wait(f: "cf.Future[Any]", deadline: Optional[float]) -> Any:
+    """``f.result()``, waking every ``_POLL`` seconds so that Ctrl-C (a
+    KeyboardInterrupt raised by Python's handler between waits) and the
+    deadline are seen promptly whatever the executor's future does."""
+    while True:
+        left = None if deadline is None else deadline - time.monotonic()
+        if left is not None and left <= 0:
+            return f.result(timeout=0)
+        try:
+            return f.result(timeout=_POLL if left is None else min(_POLL, left))
+        except cf.TimeoutError:
+            if f.done():
+                raise
+            continue

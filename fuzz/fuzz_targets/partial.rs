@@ -1,0 +1,8 @@
+//! Fuzz target `partial`: the check `checks::partial` (fuzz/checks.rs) on libFuzzer's input.
+
+#![no_main]
+
+#[path = "../checks.rs"]
+mod checks;
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| checks::partial(data));
