@@ -2,12 +2,12 @@
 //! of M(θ)θ̈ + C(θ,θ̇)θ̇ + G(θ) = τ − Jᵀ F_c (Eq. 7). Angles in rad: θ1
 //! absolute from +x, θ2, θ3 relative; positions in m; gravity along −y.
 
-use crate::convert::{rows, short_repr};
+use crate::convert::rows;
 use crate::errors::{detached, param_err};
 use excav_core::{Arm, ArmParams, Elbow, Error};
 use nalgebra::{SVector, Vector2, Vector3};
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyBytes, PyDict, PyString};
+use pyo3::types::PyDict;
 
 /// The planar 3-link digging arm (Table 2 defaults).
 #[pyclass(name = "Arm", frozen, module = "excav._excav")]
@@ -32,52 +32,10 @@ pub fn elbow_arg(py: Python<'_>, elbow: &str) -> PyResult<Elbow> {
     }
 }
 
-/// Exactly `N` finite numbers from a sequence or iterable, reading at most
-/// `N + 1` items: an endless iterator fails at once instead of filling memory.
+/// Exactly `N` finite numbers from a sequence or iterable (reading at most
+/// `N + 1` items).
 fn vec_n<const N: usize>(arg: &Bound<'_, PyAny>, what: &str) -> PyResult<SVector<f64, N>> {
-    let py = arg.py();
-    let bad = || {
-        param_err(
-            py,
-            Some(what),
-            &format!(
-                "{what}: expected {N} finite numbers, got {}",
-                short_repr(arg)
-            ),
-        )
-    };
-    if arg.is_instance_of::<PyString>() || arg.is_instance_of::<PyBytes>() {
-        return Err(bad());
-    }
-    let mut out = Vec::with_capacity(N + 1);
-    for item in arg.try_iter().map_err(|_| bad())?.take(N + 1) {
-        let item = item?;
-        if item.is_instance_of::<PyBool>() || item.is_instance_of::<PyString>() {
-            return Err(bad());
-        }
-        let v: f64 = item.extract().map_err(|_| bad())?;
-        if !v.is_finite() {
-            return Err(param_err(
-                py,
-                Some(what),
-                &format!("{what}: expected finite numbers, got {v}"),
-            ));
-        }
-        out.push(v);
-    }
-    if out.len() != N {
-        let got = if out.len() > N {
-            format!("more than {N}")
-        } else {
-            out.len().to_string()
-        };
-        return Err(param_err(
-            py,
-            Some(what),
-            &format!("{what}: expected {N} numbers, got {got}"),
-        ));
-    }
-    Ok(SVector::<f64, N>::from_column_slice(&out))
+    crate::convert::fixed::<N>(arg, what)
 }
 
 fn q3(q: &Bound<'_, PyAny>) -> PyResult<Vector3<f64>> {

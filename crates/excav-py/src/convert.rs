@@ -8,6 +8,12 @@ use pyo3::types::{PyBool, PyBytes, PyString};
 
 /// A sequence of finite numbers (list, tuple, ndarray, any iterable of reals).
 pub fn floats(arg: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<f64>> {
+    floats_upto(arg, what, usize::MAX)
+}
+
+/// As [`floats`], reading at most `most` items: an endless iterator given
+/// where a few numbers are wanted fails at once instead of filling memory.
+fn floats_upto(arg: &Bound<'_, PyAny>, what: &str, most: usize) -> PyResult<Vec<f64>> {
     let py = arg.py();
     let bad = || {
         param_err(
@@ -15,7 +21,7 @@ pub fn floats(arg: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<f64>> {
             Some(what),
             &format!(
                 "{what}: expected a sequence of finite numbers, got {}",
-                type_name(arg)
+                short_repr(arg)
             ),
         )
     };
@@ -24,7 +30,7 @@ pub fn floats(arg: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<f64>> {
     }
     let it = arg.try_iter().map_err(|_| bad())?;
     let mut out = Vec::new();
-    for item in it {
+    for item in it.take(most) {
         let item = item?;
         if item.is_instance_of::<PyBool>() || item.is_instance_of::<PyString>() {
             return Err(bad());
@@ -42,14 +48,19 @@ pub fn floats(arg: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<f64>> {
     Ok(out)
 }
 
-/// Exactly `N` finite numbers.
+/// Exactly `N` finite numbers (reading at most `N + 1`).
 pub fn fixed<const N: usize>(arg: &Bound<'_, PyAny>, what: &str) -> PyResult<SVector<f64, N>> {
-    let v = floats(arg, what)?;
+    let v = floats_upto(arg, what, N + 1)?;
     if v.len() != N {
+        let got = if v.len() > N {
+            format!("more than {N}")
+        } else {
+            v.len().to_string()
+        };
         return Err(param_err(
             arg.py(),
             Some(what),
-            &format!("{what}: expected {N} numbers, got {}", v.len()),
+            &format!("{what}: expected {N} numbers, got {got}"),
         ));
     }
     Ok(SVector::<f64, N>::from_column_slice(&v))
