@@ -408,9 +408,8 @@ impl PartialFile {
         let f = match keep {
             None => File::create(&partial).map_err(err)?,
             Some(n) => {
-                let f = OpenOptions::new().write(true).open(&partial).map_err(err)?;
+                let mut f = OpenOptions::new().write(true).open(&partial).map_err(err)?;
                 f.set_len(n).map_err(err)?;
-                let mut f = f;
                 std::io::Seek::seek(&mut f, std::io::SeekFrom::Start(n)).map_err(err)?;
                 f
             }
@@ -435,8 +434,8 @@ impl PartialFile {
 
     /// Hands what is buffered to the OS, so a kill from now on keeps it.
     pub fn flush(&mut self) -> Result<()> {
-        let p = self.partial.clone();
-        self.writer().flush().map_err(|e| io_err(&p, e))
+        let w = self.w.as_mut().expect("writer present until finish");
+        w.flush().map_err(|e| io_err(&self.partial, e))
     }
 
     /// Flushes, syncs and renames the partial file to the output's name.
