@@ -24,7 +24,7 @@ use crate::control::pd::{command_errors, pd_torque};
 use crate::control::trajectory::trench_point;
 use crate::control::{AnyController, ControllerKind};
 use crate::error::{Error, Result};
-use crate::lanes::{Isa, LaneKernel, Lanes, Mask, Real, dispatch, each};
+use crate::lanes::{Isa, LaneKernel, Lanes, Mask, Real, dispatch, each, rare};
 use crate::sim::{
     DIVERGED_JOINT_RATE, HeldTorque, Metrics, MetricsAcc, PlantPoint, Simulator, StepRecord,
     TRIG_REFRESH, mass_change_impact, plant_substep,
@@ -102,6 +102,11 @@ impl<J: Jobs> LaneKernel for Kernel<'_, J> {
         }
         while live > 0 {
             b.step();
+            // Idle lanes have an infinite step count: none of them ends.
+            if !(b.failed || b.k.ge(b.n_steps).any()) {
+                continue;
+            }
+            b.failed = false;
             for i in 0..W {
                 let Some(id) = b.job[i] else { continue };
                 let out = if let Some(e) = b.err[i].take() {
@@ -130,6 +135,8 @@ pub struct Batch<const W: usize> {
     job: [Option<usize>; W],
     /// A lane's failure during the current step (the first only).
     err: [Option<Error>; W],
+    /// Whether some lane has failed since its lanes were last retired.
+    failed: bool,
     /// Each lane's arm (for the plastic impact, a rare per-lane path).
     arms: [Arm; W],
     arm: ArmCoeffs<Lanes<W>>,
@@ -204,6 +211,7 @@ impl<const W: usize> Batch<W> {
             substeps,
             job: [None; W],
             err: std::array::from_fn(|_| None),
+            failed: false,
             arms: [arm; W],
             arm: ArmCoeffs::from_fn(|_| *arm.coeffs()),
             soil: FlatSoil::default(),
@@ -219,7 +227,7 @@ impl<const W: usize> Batch<W> {
             path_end: z,
             dt: Lanes::splat(1e-3),
             h: Lanes::splat(1e-3),
-            n_steps: z,
+            n_steps: Lanes::splat(f64::INFINITY),
             kp: [z; 3],
             kd: [z; 3],
             limit: [z; 3],
@@ -272,6 +280,7 @@ impl<const W: usize> Batch<W> {
             return true;
         }
         self.job[i] = None;
+        self.n_steps.set_lane(i, f64::INFINITY);
         false
     }
 
@@ -439,10 +448,19 @@ impl<const W: usize> Batch<W> {
     #[inline(always)]
     fn fail(&mut self, fail: <Lanes<W> as Real>::Mask, e: impl Fn(usize) -> Error) {
         if fail.any() {
-            for i in 0..W {
-                if fail.lane(i) && self.job[i].is_some() && self.err[i].is_none() {
-                    self.err[i] = Some(e(i));
-                }
+            self.record_failures(fail, e);
+        }
+    }
+
+    /// The rare path of [`Batch::fail`], out of line: building the errors
+    /// inline would convert every lane's time and step on every step.
+    #[cold]
+    #[inline(never)]
+    fn record_failures(&mut self, fail: <Lanes<W> as Real>::Mask, e: impl Fn(usize) -> Error) {
+        for i in 0..W {
+            if fail.lane(i) && self.job[i].is_some() && self.err[i].is_none() {
+                self.err[i] = Some(e(i));
+                self.failed = true;
             }
         }
     }
@@ -493,11 +511,9 @@ impl<const W: usize> Batch<W> {
             let (pa, pb) = (abs(&q), abs(&q_before));
             let (shifted, shift_ok) = self.point.trig.shift(&each(|k| pa[k] - pb[k]));
             let keep = self.shifts.lt(c(f64::from(TRIG_REFRESH))) & shift_ok;
-            let trig = if keep.all() {
-                shifted
-            } else {
-                Trig::select(keep, &shifted, &Trig::of(&q))
-            };
+            let trig = rare(!keep.all(), shifted, |t| {
+                Trig::select(keep, &t, &Trig::of(&q))
+            });
             self.shifts = Real::select(keep, self.shifts, c(0.0));
             let tip = self.arm.tip(&trig);
             // Soil events after the substep (RatchetSoil::after_substep on

@@ -96,6 +96,10 @@ pub trait Real:
     fn is_finite(self) -> Self::Mask;
     /// |self| with the sign of `sign`, as [`f64::copysign`].
     fn copysign(self, sign: Self) -> Self;
+    /// `fix(v)` when `cond` holds, else `v`: a rare path (a fallback some
+    /// lanes need). One dig branches inline; lanes take it out of line
+    /// ([`rare`]), so `v` joins the common path whole.
+    fn rare<V: Copy>(cond: bool, v: V, fix: impl FnOnce(V) -> V) -> V;
 }
 
 impl Mask for bool {
@@ -192,6 +196,10 @@ impl Real for f64 {
     fn copysign(self, sign: Self) -> Self {
         f64::copysign(self, sign)
     }
+    #[inline(always)]
+    fn rare<V: Copy>(cond: bool, v: V, fix: impl FnOnce(V) -> V) -> V {
+        if cond { fix(v) } else { v }
+    }
 }
 
 /// `[f(0), f(1), …, f(N−1)]`, always inlined: `std::array::from_fn` over
@@ -206,10 +214,32 @@ pub fn each<T: Copy + Default, const N: usize>(mut f: impl FnMut(usize) -> T) ->
     out
 }
 
+/// `fix(v)` when `cond` holds, else `v`, out of line: the rare path of a
+/// lane kernel ([`Real::rare`]). Inline, the merge after such a branch
+/// leaves the vectoriser per-lane values to join, which it does lane by
+/// lane on the common path too (extracting every lane and re-packing
+/// them: a sixth of the kernel's instructions went to that); through this
+/// call `v` joins in memory, as whole vectors.
+#[inline(always)]
+pub fn rare<V: Copy>(cond: bool, mut v: V, fix: impl FnOnce(V) -> V) -> V {
+    if cond {
+        rare_path(&mut v, fix);
+    }
+    v
+}
+
+/// The out-of-line body of [`rare`].
+#[cold]
+#[inline(never)]
+fn rare_path<V: Copy>(v: &mut V, fix: impl FnOnce(V) -> V) {
+    *v = fix(*v);
+}
+
 /// W truth values, one per lane, each held as a 64-bit word of all ones
 /// (true) or all zeros (false): the form SIMD comparisons produce and
 /// blends read, so no conversion runs between them.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(align(32))]
 pub struct LaneMask<const W: usize>([u64; W]);
 
 /// A truth value as a lane word: all ones or all zeros.
@@ -230,8 +260,11 @@ impl<const W: usize> LaneMask<W> {
     }
 }
 
-/// W doubles, one per lane (one dig each), stepped together.
+/// W doubles, one per lane (one dig each), stepped together. Aligned to
+/// an AVX2 register (32 bytes), so no vector load or store of a lane value
+/// straddles two cache lines.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(align(32))]
 pub struct Lanes<const W: usize>(pub [f64; W]);
 
 impl<const W: usize> Default for Lanes<W> {
@@ -390,6 +423,10 @@ impl<const W: usize> Real for Lanes<W> {
     #[inline(always)]
     fn copysign(self, sign: Self) -> Self {
         Lanes(std::array::from_fn(|i| self.0[i].copysign(sign.0[i])))
+    }
+    #[inline(always)]
+    fn rare<V: Copy>(cond: bool, v: V, fix: impl FnOnce(V) -> V) -> V {
+        rare(cond, v, fix)
     }
 }
 

@@ -144,10 +144,7 @@ impl<T: Real> Trig<T> {
     #[inline(always)]
     pub fn shifted_or_direct(&self, d: &[T; 3], q: &[T; 3]) -> Self {
         let (out, ok) = self.shift(d);
-        if ok.all() {
-            return out;
-        }
-        Self::select(ok, &out, &Self::of(q))
+        T::rare(!ok.all(), out, |out| Self::select(ok, &out, &Self::of(q)))
     }
 
     /// Per lane: `a` where `m` is true, else `b`.

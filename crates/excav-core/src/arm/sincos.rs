@@ -58,16 +58,17 @@ pub fn sin_cos<T: Real>(x: T) -> (T, T) {
     let neg_c = neg_s ^ swap;
     let (ss, cc) = (T::select(swap, c, s), T::select(swap, s, c));
     let one = k(1.0);
-    let mut out = (
+    let out = (
         T::select(neg_s, -one, one) * ss,
         T::select(neg_c, -one, one) * cc,
     );
     let far = !x.abs().lt(k(1.0e5));
-    if far.any() {
-        out.0 = T::select(far, x.map(f64::sin), out.0);
-        out.1 = T::select(far, x.map(f64::cos), out.1);
-    }
-    out
+    T::rare(far.any(), out, |(s, c)| {
+        (
+            T::select(far, x.map(f64::sin), s),
+            T::select(far, x.map(f64::cos), c),
+        )
+    })
 }
 
 #[cfg(test)]

@@ -31,9 +31,9 @@ pub fn command_errors<T: Real>(
     q: &[T; 3],
     trig: &Trig<T>,
 ) -> ([T; 3], [T; 3]) {
-    let (mut e, ok) = sol.angle_errors_lanes(q, trig);
-    let mut q_cmd: [T; 3] = crate::lanes::each(|k| q[k] + e[k]);
-    if !ok.all() {
+    let (e, ok) = sol.angle_errors_lanes(q, trig);
+    let q_cmd = crate::lanes::each(|k| q[k] + e[k]);
+    T::rare(!ok.all(), (q_cmd, e), |(mut q_cmd, mut e)| {
         for i in 0..T::WIDTH {
             if !ok.lane(i) {
                 let a = sol.lane(i).angles();
@@ -43,8 +43,8 @@ pub fn command_errors<T: Real>(
                 }
             }
         }
-    }
-    (q_cmd, e)
+        (q_cmd, e)
+    })
 }
 
 /// PD gains (defaults: docs/conventions.md "Numerics").
