@@ -17,6 +17,7 @@ pessimistic for excav).
 import argparse
 import re
 import resource
+import statistics
 import subprocess
 from pathlib import Path
 
@@ -44,20 +45,32 @@ def main() -> None:
     lanes = a.lanes.split(",")
     print("| round | controller | scalar C | " + " | ".join(f"excav --lanes {n}" for n in lanes) + " |")
     print("|---|---|---|" + "---|" * len(lanes))
+    seen: dict[str, list[list[float]]] = {}
     for r in range(a.rounds):
         for ctrl in a.controllers.split(","):
             _, out = cpu_seconds([a.c, ctrl, "--bench", "5"])
             c = float(re.search(r"cpu time median ([0-9.]+)", out).group(1))
-            cells = []
+            row = [c]
             for n in lanes:
                 t, _ = cpu_seconds([
                     a.excav, "sweep", "--scenario", "paper-moving", "--vary", "soil.k_x=*1",
                     "--samples", str(a.samples), "--controllers", ctrl, "--threads", "1",
                     "--lanes", n,
                 ])
-                ns = t / (a.samples * STEPS) * 1e9
-                cells.append(f"{ns:.1f} ns ({ns / c:.3f}×)")
-            print(f"| {r + 1} | {ctrl} | {c:.1f} ns | " + " | ".join(cells) + " |", flush=True)
+                row.append(t / (a.samples * STEPS) * 1e9)
+            seen.setdefault(ctrl, []).append(row)
+            print(f"| {r + 1} | {ctrl} | " + cells(row) + " |", flush=True)
+    # Shared machines: a neighbour's burst slows single rounds, so the
+    # medians over rounds, column by column, are the figures to quote.
+    for ctrl, rows in seen.items():
+        med = [statistics.median(col) for col in zip(*rows)]
+        print(f"| median | {ctrl} | " + cells(med) + " |")
+
+
+def cells(row: list[float]) -> str:
+    """The C's time, then each excav time with its ratio to the C's."""
+    c = row[0]
+    return f"{c:.1f} ns | " + " | ".join(f"{ns:.1f} ns ({ns / c:.3f}×)" for ns in row[1:])
 
 
 if __name__ == "__main__":
