@@ -37,7 +37,7 @@ mod _excav {
     #[pymodule_export]
     use crate::scenario::PyScenario;
     #[pymodule_export]
-    use crate::sim::{PySimulator, Run, simulate};
+    use crate::sim::{PySimulator, PySimulatorState, Run, simulate};
     #[pymodule_export]
     use crate::sweep::{
         _SweepCsv, _as_scenario, _cancel_sweep, _check_dist, _default_vary, _parse_vary,

@@ -541,8 +541,8 @@ impl PySimulator {
     /// The current step: t (s), step, q, qd (rad, rad/s), tau (N·m), tip,
     /// tip_des, tip_cmd (m), force, force_bk (N, bucket on soil), setpoint (m),
     /// depth_err (m), accommodation (m), in_soil, failures.
-    #[getter]
-    fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+    #[getter(state)]
+    fn current_state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let live = self.live()?;
         state_dict(py, live.sim.record())
     }
@@ -633,6 +633,64 @@ impl PySimulator {
         Ok(())
     }
 
+    /// A snapshot of everything that determines this simulator's future:
+    /// time and step, joint angles and rates, the held torque, the soil
+    /// (set point, contact, carved terrain), the controller's filter and
+    /// adaptation, the sensor and actuator internals, the metrics so far and
+    /// a failure. `set_state` of it, on this simulator or another of the
+    /// same scenario, steps on to the same bits as this one does from here.
+    fn get_state(&self) -> PyResult<PySimulatorState> {
+        let live = self.live()?;
+        Ok(PySimulatorState {
+            sim: live.sim.clone(),
+            failure: live.failure.clone(),
+            scenario: self.scenario.clone(),
+        })
+    }
+
+    /// Puts this simulator in the state `state` (from `get_state` of a
+    /// simulator of the same scenario and controller).
+    fn set_state(&self, state: &Bound<'_, PyAny>) -> PyResult<()> {
+        let Ok(state) = state.cast::<PySimulatorState>() else {
+            return Err(pyo3::exceptions::PyTypeError::new_err(format!(
+                "set_state(state): state must be a SimulatorState (from Simulator.get_state()), \
+                 not {}",
+                state.get_type().name()?
+            )));
+        };
+        let py = state.py();
+        let state = state.get();
+        if state.scenario != self.scenario {
+            return Err(param_err(
+                py,
+                Some("state"),
+                "set_state(state): state is of another scenario or controller; allowed: \
+                 a state from get_state() of a Simulator of this scenario and controller",
+            ));
+        }
+        let mut live = self.live()?;
+        live.sim = state.sim.clone();
+        live.failure = state.failure.clone();
+        Ok(())
+    }
+
+    /// An independent copy, at the same state (`copy.copy`).
+    fn __copy__(&self) -> PyResult<PySimulator> {
+        let live = self.live()?;
+        Ok(PySimulator {
+            live: std::sync::Mutex::new(Live {
+                sim: live.sim.clone(),
+                failure: live.failure.clone(),
+            }),
+            scenario: self.scenario.clone(),
+        })
+    }
+
+    /// The same as `__copy__`: a simulator shares nothing with its copy.
+    fn __deepcopy__(&self, _memo: &Bound<'_, PyAny>) -> PyResult<PySimulator> {
+        self.__copy__()
+    }
+
     fn __repr__(&self) -> PyResult<String> {
         let live = self.live()?;
         Ok(format!(
@@ -642,5 +700,62 @@ impl PySimulator {
             live.sim.step_index(),
             live.sim.config().n_steps
         ))
+    }
+}
+
+/// A snapshot of a `Simulator` (`Simulator.get_state()`), immutable: give
+/// it to `Simulator.set_state` to go back to it.
+#[pyclass(name = "SimulatorState", module = "excav._excav", frozen)]
+pub struct PySimulatorState {
+    sim: Simulator,
+    failure: Option<Error>,
+    scenario: Scenario,
+}
+
+#[pymethods]
+impl PySimulatorState {
+    /// Simulated time of the snapshot, s.
+    #[getter]
+    fn t(&self) -> f64 {
+        self.sim.time()
+    }
+
+    /// Control step of the snapshot.
+    #[getter]
+    fn step_index(&self) -> u64 {
+        self.sim.step_index()
+    }
+
+    /// The record at the snapshot, as `Simulator.state`.
+    #[getter]
+    fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        state_dict(py, self.sim.record())
+    }
+
+    /// The scenario of the simulator it was taken from.
+    #[getter]
+    fn scenario(&self) -> PyScenario {
+        PyScenario {
+            inner: self.scenario.clone(),
+        }
+    }
+
+    /// Itself: a snapshot never changes.
+    fn __copy__(slf: Py<Self>) -> Py<Self> {
+        slf
+    }
+
+    /// Itself: a snapshot never changes.
+    fn __deepcopy__(slf: Py<Self>, _memo: &Bound<'_, PyAny>) -> Py<Self> {
+        slf
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "<excav.SimulatorState controller={} t={} s step={}>",
+            self.scenario.controller.name(),
+            self.sim.time(),
+            self.sim.step_index()
+        )
     }
 }

@@ -13,7 +13,8 @@ Damaren (J. Aerospace Eng. 21(1), 2008). SI units and radians throughout.
 - ``Scenario``: parameters by dotted key, the CLI's text format and built-ins.
 - ``simulate(scenario, *, controller, every)`` → ``Run``: columns by name
   (zero-copy, ``numpy.asarray(run["tip_y"])``), metrics, ``write_csv``, ``write_mcap``.
-- ``Simulator``: step a dig, or drive it with your own torques (``controller="external"``).
+- ``Simulator``: step a dig, or drive it with your own torques (``controller="external"``);
+  ``get_state()`` / ``set_state()`` and ``copy.copy`` go back to or branch from any step.
 - ``sweep(...)`` → ``SweepResult``: Monte Carlo over soils, locally or on any
   ``concurrent.futures`` executor, with ``Uniform``, ``Normal``, ``LogNormal``,
   ``Choice``, ``Const`` and ``Scale``.
@@ -50,6 +51,7 @@ from ._excav import (
     Scenario,
     SimulationError,
     Simulator,
+    SimulatorState,
     SweepResult,
     __version__,
     builtin_scenarios,
@@ -78,6 +80,7 @@ __all__ = [
     "Scenario",
     "SimulationError",
     "Simulator",
+    "SimulatorState",
     "SweepResult",
     "Uniform",
     "builtin_scenarios",
