@@ -132,9 +132,46 @@ def test_set_state_refuses_other_scenarios_and_other_types() -> None:
     assert comp.step_index == soft.step_index == 0
 
 
-def test_pickling_says_it_is_not_supported_yet() -> None:
+@pytest.mark.parametrize("variant", sorted(VARIANTS))
+def test_pickles_of_a_simulator_and_of_a_snapshot_step_on_to_the_same_bits(variant: str) -> None:
+    name, sets, ctrl = VARIANTS[variant]
+    sim = excav.Simulator(_scenario(name, sets), controller=ctrl)
+    sim.step(1500)
+    blob, snap_blob = pickle.dumps(sim), pickle.dumps(sim.get_state())
+    ahead = _steps(sim, 700)
+    for restored in (pickle.loads(blob), excav.Simulator(sim.scenario, controller=ctrl)):
+        if restored.step_index == 0:
+            restored.set_state(pickle.loads(snap_blob))
+        assert restored.step_index == 1500 and restored.scenario == sim.scenario
+        assert _steps(restored, 700) == ahead
+        assert restored.metrics == sim.metrics
+
+
+def test_a_failed_simulator_pickles_with_its_failure() -> None:
+    sim = excav.Simulator(_scenario("paper-moving", {}), controller="external")
+    with pytest.raises(excav.SimulationError) as first:
+        sim.step(20_000, tau=[1e6, -1e6, 1e6])
+    back = pickle.loads(pickle.dumps(sim))
+    with pytest.raises(excav.SimulationError) as again:
+        back.step(tau=[0.0, 0.0, 0.0])
+    assert str(again.value) == str(first.value)
+    assert back.metrics == sim.metrics
+
+
+def test_a_pickle_that_does_not_fit_is_refused() -> None:
     sim = excav.Simulator(_scenario("paper-moving", {}), controller="pd")
-    with pytest.raises(TypeError):
-        pickle.dumps(sim)
-    with pytest.raises(TypeError):
-        pickle.dumps(sim.get_state())
+    f, (text, state, failure) = sim.__reduce__()
+    with pytest.raises(excav.ParameterError) as e:
+        f(text, state[:-8], failure)
+    assert e.value.key == "state"
+    with pytest.raises(excav.ParameterError):
+        f(text, state + bytes(8), failure)
+    with pytest.raises(excav.ParameterError):
+        f(text, b"\x00" * len(state), failure)
+    # The state of a compliance dig read into a pd scenario.
+    comp = excav.Simulator(sim.scenario, controller="compliance")
+    comp.step(10)
+    _, (comp_text, comp_state, _) = comp.__reduce__()
+    assert comp_text != text
+    with pytest.raises(excav.ParameterError):
+        f(text, comp_state, None)

@@ -41,6 +41,7 @@ pub mod rng;
 pub mod scenario;
 pub mod sensor;
 pub mod sim;
+pub mod snapshot;
 pub mod soil;
 pub mod sweep;
 

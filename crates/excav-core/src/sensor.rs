@@ -133,3 +133,11 @@ impl Sensor {
         self.reading
     }
 }
+
+crate::snapshot::persist!(Sensor {
+    filtered,
+    reading,
+    next_sample_t,
+    samples,
+    started
+});

@@ -1112,3 +1112,102 @@ impl Simulator {
         Ok(Some(self.metrics()))
     }
 }
+
+crate::snapshot::persist!(StepRecord {
+    step,
+    t,
+    q,
+    qd,
+    tau,
+    tip,
+    tip_des,
+    tip_cmd,
+    force,
+    force_sensor,
+    force_bk,
+    env,
+    depth_err,
+    ctrl,
+    in_soil,
+    failures,
+});
+crate::snapshot::persist!(MetricsAcc {
+    max_e,
+    sum_e2,
+    n_e,
+    final_x,
+    peak,
+    max_xf,
+    work,
+    t,
+    sum_df,
+    sum_ff,
+    sat,
+    blocked,
+});
+
+/// The first word of a saved state: "excavst" and a layout version.
+const STATE_MAGIC: u64 = u64::from_le_bytes(*b"excavst\x01");
+
+impl Simulator {
+    /// Everything stepping changes, as words ([`crate::snapshot`]): read
+    /// back by [`Simulator::load_state`] into a simulator of the same
+    /// scenario, it steps on to exactly the numbers this one steps to.
+    pub fn save_state(&self) -> Vec<u64> {
+        use crate::snapshot::Persist;
+        let mut out = vec![STATE_MAGIC];
+        self.x.save(&mut out);
+        self.tau_prev.save(&mut out);
+        self.k.save(&mut out);
+        self.desired.save(&mut out);
+        self.rec.save(&mut out);
+        self.acc.save(&mut out);
+        self.metric_filter.save(&mut out);
+        self.sensor.save(&mut out);
+        self.tau_applied.save(&mut out);
+        self.saturated.save(&mut out);
+        self.point.trig.s.save(&mut out);
+        self.point.trig.c.save(&mut out);
+        self.trig_shifts.save(&mut out);
+        self.soil.save(&mut out);
+        self.ctrl.save(&mut out);
+        out
+    }
+
+    /// Reads a state written by [`Simulator::save_state`] of a simulator of
+    /// this scenario. A state that does not fit (another layout, scenario or
+    /// controller; cut short; too long) is an error and leaves this
+    /// simulator as it was.
+    pub fn load_state(&mut self, words: &[u64]) -> Result<()> {
+        use crate::snapshot::{Persist, Words, mismatch};
+        let mut next = self.clone();
+        let mut w = Words::new(words);
+        if w.word()? != STATE_MAGIC {
+            return Err(mismatch());
+        }
+        next.x.load(&mut w)?;
+        next.tau_prev.load(&mut w)?;
+        next.k.load(&mut w)?;
+        next.desired.load(&mut w)?;
+        next.rec.load(&mut w)?;
+        next.acc.load(&mut w)?;
+        next.metric_filter.load(&mut w)?;
+        next.sensor.load(&mut w)?;
+        next.tau_applied.load(&mut w)?;
+        next.saturated.load(&mut w)?;
+        let mut trig = next.point.trig;
+        trig.s.load(&mut w)?;
+        trig.c.load(&mut w)?;
+        next.trig_shifts.load(&mut w)?;
+        next.soil.load(&mut w)?;
+        next.ctrl.load(&mut w)?;
+        if !w.is_empty() || next.k > next.cfg.n_steps {
+            return Err(mismatch());
+        }
+        // The plant point is a function of the state read (the arm, the
+        // soil, the trig and the rates), as `step` forms it.
+        next.point = PlantPoint::at_state(next.arm.coeffs(), &next.soil, trig, &next.qd().into());
+        *self = next;
+        Ok(())
+    }
+}

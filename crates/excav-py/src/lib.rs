@@ -37,7 +37,9 @@ mod _excav {
     #[pymodule_export]
     use crate::scenario::PyScenario;
     #[pymodule_export]
-    use crate::sim::{PySimulator, PySimulatorState, Run, simulate};
+    use crate::sim::{
+        _simulator_from_pickle, _state_from_pickle, PySimulator, PySimulatorState, Run, simulate,
+    };
     #[pymodule_export]
     use crate::sweep::{
         _SweepCsv, _as_scenario, _cancel_sweep, _check_dist, _default_vary, _parse_vary,

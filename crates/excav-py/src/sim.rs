@@ -11,7 +11,7 @@ use excav_core::record::{COLUMNS, ColumnBlock, meta_text, push_f64, row_values};
 use excav_core::{ControllerKind, Error, Metrics, Recorder, Scenario, Simulator, StepRecord};
 use pyo3::exceptions::PyKeyError;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyBytes, PyDict};
 use std::io::Write;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -691,6 +691,18 @@ impl PySimulator {
         self.__copy__()
     }
 
+    /// Pickles as the scenario's text, the state's words and the failure.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Pickled<'py>> {
+        let live = self.live()?;
+        pickled(
+            py,
+            "_simulator_from_pickle",
+            &self.scenario,
+            &live.sim,
+            &live.failure,
+        )
+    }
+
     fn __repr__(&self) -> PyResult<String> {
         let live = self.live()?;
         Ok(format!(
@@ -750,6 +762,17 @@ impl PySimulatorState {
         slf
     }
 
+    /// Pickles as the scenario's text, the state's words and the failure.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Pickled<'py>> {
+        pickled(
+            py,
+            "_state_from_pickle",
+            &self.scenario,
+            &self.sim,
+            &self.failure,
+        )
+    }
+
     fn __repr__(&self) -> String {
         format!(
             "<excav.SimulatorState controller={} t={} s step={}>",
@@ -758,4 +781,110 @@ impl PySimulatorState {
             self.sim.step_index()
         )
     }
+}
+
+/// A run's failure as plain values: (kind, t, step, x, y).
+type FailureArgs = Option<(String, f64, u64, f64, f64)>;
+
+/// What `__reduce__` returns: the function that rebuilds the object and its
+/// arguments (scenario text, the state's words as little-endian bytes, the
+/// failure).
+type Pickled<'py> = (
+    Bound<'py, PyAny>,
+    (String, Bound<'py, PyBytes>, FailureArgs),
+);
+
+/// The pickle of a simulator (or its snapshot) built from `scenario`.
+fn pickled<'py>(
+    py: Python<'py>,
+    ctor: &str,
+    scenario: &Scenario,
+    sim: &Simulator,
+    failure: &Option<Error>,
+) -> PyResult<Pickled<'py>> {
+    let failure = match failure {
+        None => None,
+        Some(Error::Diverged { t, step }) => Some(("diverged".to_string(), *t, *step, 0.0, 0.0)),
+        Some(Error::Unreachable { t, step, x, y }) => {
+            Some(("unreachable".to_string(), *t, *step, *x, *y))
+        }
+        Some(e) => {
+            return Err(pyo3::exceptions::PyTypeError::new_err(format!(
+                "cannot pickle a Simulator that failed with: {e}"
+            )));
+        }
+    };
+    let bytes: Vec<u8> = sim
+        .save_state()
+        .iter()
+        .flat_map(|w| w.to_le_bytes())
+        .collect();
+    let f = py.import("excav._excav")?.getattr(ctor)?;
+    Ok((f, (scenario.to_text(), PyBytes::new(py, &bytes), failure)))
+}
+
+/// The simulator, failure and scenario a pickle describes.
+fn unpickled(
+    py: Python<'_>,
+    text: &str,
+    state: &[u8],
+    failure: FailureArgs,
+) -> PyResult<(Simulator, Option<Error>, Scenario)> {
+    let bad = || {
+        param_err(
+            py,
+            Some("state"),
+            "a pickled Simulator's state does not fit its scenario (another excav version?)",
+        )
+    };
+    let sc = Scenario::from_text(text, "<pickle>").map_err(|e| to_py(py, e))?;
+    let mut sim = detached(py, || sc.build())?;
+    if !state.len().is_multiple_of(8) {
+        return Err(bad());
+    }
+    let words: Vec<u64> = state
+        .chunks_exact(8)
+        .map(|c| u64::from_le_bytes(c.try_into().expect("8 bytes")))
+        .collect();
+    sim.load_state(&words).map_err(|_| bad())?;
+    let failure = match failure {
+        None => None,
+        Some((kind, t, step, _, _)) if kind == "diverged" => Some(Error::Diverged { t, step }),
+        Some((kind, t, step, x, y)) if kind == "unreachable" => {
+            Some(Error::Unreachable { t, step, x, y })
+        }
+        Some(_) => return Err(bad()),
+    };
+    Ok((sim, failure, sc))
+}
+
+/// Rebuilds a pickled `Simulator`.
+#[pyfunction]
+pub fn _simulator_from_pickle(
+    py: Python<'_>,
+    text: &str,
+    state: &[u8],
+    failure: FailureArgs,
+) -> PyResult<PySimulator> {
+    let (sim, failure, scenario) = unpickled(py, text, state, failure)?;
+    Ok(PySimulator {
+        live: std::sync::Mutex::new(Live { sim, failure }),
+        scenario,
+    })
+}
+
+/// Rebuilds a pickled `SimulatorState`.
+#[pyfunction]
+pub fn _state_from_pickle(
+    py: Python<'_>,
+    text: &str,
+    state: &[u8],
+    failure: FailureArgs,
+) -> PyResult<PySimulatorState> {
+    let (sim, failure, scenario) = unpickled(py, text, state, failure)?;
+    Ok(PySimulatorState {
+        sim,
+        failure,
+        scenario,
+    })
 }

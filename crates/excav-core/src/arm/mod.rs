@@ -1139,3 +1139,13 @@ mod tests {
         }
     }
 }
+
+crate::snapshot::persist!(IkSolution {
+    wx,
+    wy,
+    c2,
+    s2,
+    phi,
+    l1,
+    l2
+});

@@ -375,3 +375,5 @@ impl Controller for Adaptive {
         false
     }
 }
+
+crate::snapshot::persist!(AdaptiveState<f64> { e_prev, started, int_d, int_p, int_v, gains });

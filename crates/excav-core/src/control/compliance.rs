@@ -239,3 +239,9 @@ mod tests {
         }
     }
 }
+
+crate::snapshot::persist!(ForceFilter {
+    decay,
+    rate_gain,
+    fhat
+});

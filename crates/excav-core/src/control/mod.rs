@@ -208,3 +208,49 @@ impl Controller for AnyController {
         }
     }
 }
+
+crate::snapshot::persist!(Desired {
+    tip,
+    tip_vel,
+    bucket_angle,
+    bucket_sin_cos,
+    q,
+    ik,
+    qd
+});
+crate::snapshot::persist!(ControlOutput {
+    tau,
+    q_cmd,
+    tip_cmd,
+    accommodation,
+    fhat,
+    beta,
+    gains
+});
+
+/// The controller's internals (filters, adaptation, an external torque);
+/// its gains are the scenario's.
+impl crate::snapshot::Persist for AnyController {
+    fn save(&self, out: &mut Vec<u64>) {
+        match self {
+            AnyController::Pd(_) => {}
+            AnyController::Compliance(c) => c.filter.save(out),
+            AnyController::Adaptive(a) => {
+                a.filter.save(out);
+                a.state.save(out);
+            }
+            AnyController::External(tau) => tau.save(out),
+        }
+    }
+    fn load(&mut self, w: &mut crate::snapshot::Words<'_>) -> crate::error::Result<()> {
+        match self {
+            AnyController::Pd(_) => Ok(()),
+            AnyController::Compliance(c) => c.filter.load(w),
+            AnyController::Adaptive(a) => {
+                a.filter.load(w)?;
+                a.state.load(w)
+            }
+            AnyController::External(tau) => tau.load(w),
+        }
+    }
+}

@@ -746,3 +746,16 @@ mod tests {
         assert_eq!(back[0], 0.0);
     }
 }
+
+crate::snapshot::persist!(RatchetSoil {
+    k,
+    b,
+    m,
+    env,
+    in_soil,
+    failures,
+    terrain,
+    rock_active,
+    rock_inside,
+    rock_breakouts,
+});

@@ -395,3 +395,12 @@ pub struct LocalSoil {
     /// Whether the point is inside an unbroken rock.
     pub in_rock: bool,
 }
+
+crate::snapshot::persist!(Grid { v });
+crate::snapshot::persist!(Terrain {
+    carved,
+    path_min,
+    last_x,
+    last_y,
+    version
+});
