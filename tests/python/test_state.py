@@ -175,3 +175,23 @@ def test_a_pickle_that_does_not_fit_is_refused() -> None:
     assert comp_text != text
     with pytest.raises(excav.ParameterError):
         f(text, comp_state, None)
+
+
+def test_step_returns_a_read_only_mapping_of_that_step() -> None:
+    from collections.abc import Mapping
+
+    sim = excav.Simulator(_scenario("paper-moving", {}), controller="pd")
+    st = sim.step()
+    assert isinstance(st, Mapping) and isinstance(st, excav.StepState)
+    assert list(st) == st.keys() == list(sim.state) and len(st) == len(sim.state)
+    assert st == sim.state and st.to_dict() == sim.state
+    assert dict(st.items()) == sim.state and st.values() == list(sim.state.values())
+    assert st["step"] == 1 and "tip" in st and "nope" not in st
+    assert st.get("nope") is None and st.get("nope", 5) == 5 and st.get("t") == sim.t
+    with pytest.raises(KeyError, match='did you mean "tip"'):
+        st["tipp"]
+    with pytest.raises(TypeError):
+        st["t"] = 0.0  # type: ignore[index]
+    sim.step(10)
+    assert st["step"] == 1 and st != sim.state  # a step's own values
+    assert "StepState" in repr(st)

@@ -4,7 +4,7 @@
 use crate::errors::param_err;
 use nalgebra::{SMatrix, SVector};
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyBytes, PyString};
+use pyo3::types::{PyBool, PyBytes, PyList, PyString, PyTuple};
 
 /// A sequence of finite numbers (list, tuple, ndarray, any iterable of reals).
 pub fn floats(arg: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<f64>> {
@@ -28,6 +28,22 @@ fn floats_upto(arg: &Bound<'_, PyAny>, what: &str, most: usize) -> PyResult<Vec<
     if arg.is_instance_of::<PyString>() || arg.is_instance_of::<PyBytes>() {
         return Err(bad());
     }
+    // A numpy array's items read one by one are numpy scalars, several
+    // times slower than the list its `tolist()` makes at once (and a
+    // per-step torque is often an array). Only for a short one: `most`
+    // bounds what is read.
+    let listed;
+    let arg = if !(arg.is_instance_of::<PyList>() || arg.is_instance_of::<PyTuple>())
+        && arg.len().is_ok_and(|n| n <= most)
+        && arg.hasattr(pyo3::intern!(py, "tolist"))?
+    {
+        listed = arg
+            .call_method0(pyo3::intern!(py, "tolist"))
+            .map_err(|_| bad())?;
+        &listed
+    } else {
+        arg
+    };
     let it = arg.try_iter().map_err(|_| bad())?;
     let mut out = Vec::new();
     for item in it.take(most) {

@@ -38,7 +38,8 @@ mod _excav {
     use crate::scenario::PyScenario;
     #[pymodule_export]
     use crate::sim::{
-        _simulator_from_pickle, _state_from_pickle, PySimulator, PySimulatorState, Run, simulate,
+        _simulator_from_pickle, _state_from_pickle, PySimulator, PySimulatorState, PyStepState,
+        Run, simulate,
     };
     #[pymodule_export]
     use crate::sweep::{

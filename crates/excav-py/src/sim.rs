@@ -397,27 +397,147 @@ impl Run {
     }
 }
 
+/// The names of a step's state, in order (SI units): see [`state_value`].
+const STATE_KEYS: [&str; 15] = [
+    "t",
+    "step",
+    "q",
+    "qd",
+    "tau",
+    "tip",
+    "tip_des",
+    "tip_cmd",
+    "force",
+    "force_bk",
+    "setpoint",
+    "depth_err",
+    "accommodation",
+    "in_soil",
+    "failures",
+];
+
+/// The value of state key `key` of record `r` (a float, an int, a bool or a
+/// list of floats); None for another key.
+fn state_value<'py>(
+    py: Python<'py>,
+    r: &StepRecord,
+    key: &str,
+) -> PyResult<Option<Bound<'py, PyAny>>> {
+    let v2 = |v: &nalgebra::Vector2<f64>| vec![v[0], v[1]].into_pyobject(py).map(|o| o.into_any());
+    let v3 = |v: &nalgebra::Vector3<f64>| {
+        vec![v[0], v[1], v[2]]
+            .into_pyobject(py)
+            .map(|o| o.into_any())
+    };
+    Ok(Some(match key {
+        "t" => r.t.into_pyobject(py)?.into_any(),
+        "step" => r.step.into_pyobject(py)?.into_any(),
+        "q" => v3(&r.q)?,
+        "qd" => v3(&r.qd)?,
+        "tau" => v3(&r.tau)?,
+        "tip" => v2(&r.tip)?,
+        "tip_des" => v2(&r.tip_des)?,
+        "tip_cmd" => v2(&r.tip_cmd)?,
+        "force" => v2(&r.force)?,
+        "force_bk" => v2(&r.force_bk)?,
+        "setpoint" => v2(&r.env)?,
+        "depth_err" => r.depth_err.into_pyobject(py)?.into_any(),
+        "accommodation" => v2(&r.ctrl.accommodation)?,
+        "in_soil" => r.in_soil.into_pyobject(py)?.to_owned().into_any(),
+        "failures" => r.failures.into_pyobject(py)?.into_any(),
+        _ => return Ok(None),
+    }))
+}
+
 /// The state of a record as a dict (SI units).
 fn state_dict<'py>(py: Python<'py>, r: &StepRecord) -> PyResult<Bound<'py, PyDict>> {
-    let v2 = |v: &nalgebra::Vector2<f64>| vec![v[0], v[1]];
-    let v3 = |v: &nalgebra::Vector3<f64>| vec![v[0], v[1], v[2]];
     let d = PyDict::new(py);
-    d.set_item("t", r.t)?;
-    d.set_item("step", r.step)?;
-    d.set_item("q", v3(&r.q))?;
-    d.set_item("qd", v3(&r.qd))?;
-    d.set_item("tau", v3(&r.tau))?;
-    d.set_item("tip", v2(&r.tip))?;
-    d.set_item("tip_des", v2(&r.tip_des))?;
-    d.set_item("tip_cmd", v2(&r.tip_cmd))?;
-    d.set_item("force", v2(&r.force))?;
-    d.set_item("force_bk", v2(&r.force_bk))?;
-    d.set_item("setpoint", v2(&r.env))?;
-    d.set_item("depth_err", r.depth_err)?;
-    d.set_item("accommodation", v2(&r.ctrl.accommodation))?;
-    d.set_item("in_soil", r.in_soil)?;
-    d.set_item("failures", r.failures)?;
+    for key in STATE_KEYS {
+        d.set_item(key, state_value(py, r, key)?)?;
+    }
     Ok(d)
+}
+
+/// The state of one step, as `Simulator.step` returns it: a read-only
+/// mapping with the keys of `Simulator.state`, each value made when it is
+/// read (so a step that returns it costs little).
+#[pyclass(name = "StepState", module = "excav._excav", frozen, mapping)]
+pub struct PyStepState {
+    r: StepRecord,
+}
+
+#[pymethods]
+impl PyStepState {
+    fn __getitem__<'py>(&self, py: Python<'py>, key: &str) -> PyResult<Bound<'py, PyAny>> {
+        state_value(py, &self.r, key)?.ok_or_else(|| {
+            let hint = nearest(key, STATE_KEYS)
+                .map(|n| format!(" (did you mean {n:?}?)"))
+                .unwrap_or_default();
+            PyKeyError::new_err(format!("no state {key:?}{hint}"))
+        })
+    }
+
+    fn __contains__(&self, key: &str) -> bool {
+        STATE_KEYS.contains(&key)
+    }
+
+    fn __len__(&self) -> usize {
+        STATE_KEYS.len()
+    }
+
+    fn __iter__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        Ok(STATE_KEYS.into_pyobject(py)?.try_iter()?.into_any())
+    }
+
+    /// The keys, in order.
+    fn keys(&self) -> Vec<&'static str> {
+        STATE_KEYS.to_vec()
+    }
+
+    /// The values, in the order of the keys.
+    fn values<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyAny>>> {
+        STATE_KEYS
+            .iter()
+            .map(|k| Ok(state_value(py, &self.r, k)?.expect("a state key")))
+            .collect()
+    }
+
+    /// (key, value) pairs, in order.
+    fn items<'py>(&self, py: Python<'py>) -> PyResult<Vec<(&'static str, Bound<'py, PyAny>)>> {
+        STATE_KEYS
+            .iter()
+            .map(|k| Ok((*k, state_value(py, &self.r, k)?.expect("a state key"))))
+            .collect()
+    }
+
+    /// The value of `key`, or `default` for another key.
+    #[pyo3(signature = (key, default = None))]
+    fn get<'py>(
+        &self,
+        py: Python<'py>,
+        key: &str,
+        default: Option<Bound<'py, PyAny>>,
+    ) -> PyResult<Option<Bound<'py, PyAny>>> {
+        Ok(state_value(py, &self.r, key)?.or(default))
+    }
+
+    /// The state as a dict.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        state_dict(py, &self.r)
+    }
+
+    /// Equal to a mapping with the same keys and values (a dict or another StepState).
+    fn __eq__<'py>(&self, py: Python<'py>, other: &Bound<'py, PyAny>) -> PyResult<bool> {
+        let other = match other.cast::<PyStepState>() {
+            Ok(o) => o.get().to_dict(py)?.into_any(),
+            Err(_) => other.clone(),
+        };
+        self.to_dict(py)?.eq(other)
+    }
+
+    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+        Ok(format!("StepState({})", self.to_dict(py)?.repr()?))
+    }
 }
 
 /// A dig stepped from Python, one control period (`sim.dt`) at a time.
@@ -490,7 +610,7 @@ impl PySimulator {
         py: Python<'py>,
         n: Option<&Bound<'_, PyAny>>,
         tau: Option<&Bound<'_, PyAny>>,
-    ) -> PyResult<Bound<'py, PyDict>> {
+    ) -> PyResult<PyStepState> {
         let mut live = self.live()?;
         if let Some(e) = &live.failure {
             return Err(to_py(py, e.clone()));
@@ -535,7 +655,9 @@ impl PySimulator {
                 py.check_signals()?;
             }
         }
-        state_dict(py, live.sim.record())
+        Ok(PyStepState {
+            r: *live.sim.record(),
+        })
     }
 
     /// The current step: t (s), step, q, qd (rad, rad/s), tau (N·m), tip,

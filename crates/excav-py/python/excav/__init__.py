@@ -26,6 +26,7 @@ Damaren (J. Aerospace Eng. 21(1), 2008). SI units and radians throughout.
 numpy, matplotlib, pandas, dask and ray are optional.
 """
 
+from collections.abc import Mapping as _Mapping
 from collections.abc import Sequence as _Sequence
 
 from . import plot
@@ -52,6 +53,7 @@ from ._excav import (
     SimulationError,
     Simulator,
     SimulatorState,
+    StepState,
     SweepResult,
     __version__,
     builtin_scenarios,
@@ -60,6 +62,7 @@ from ._excav import (
 from ._sweep import ProgressBar, sweep
 
 _Sequence.register(Column)
+_Mapping.register(StepState)
 
 __all__ = [
     "__version__",
@@ -81,6 +84,7 @@ __all__ = [
     "SimulationError",
     "Simulator",
     "SimulatorState",
+    "StepState",
     "SweepResult",
     "Uniform",
     "builtin_scenarios",
