@@ -218,8 +218,8 @@ pub fn each<T: Copy + Default, const N: usize>(mut f: impl FnMut(usize) -> T) ->
 /// lane kernel ([`Real::rare`]). Inline, the merge after such a branch
 /// leaves the vectoriser per-lane values to join, which it does lane by
 /// lane on the common path too (extracting every lane and re-packing
-/// them: a sixth of the kernel's instructions went to that); through this
-/// call `v` joins in memory, as whole vectors.
+/// them: a tenth of the AVX2 kernel's instructions went to that); through
+/// this call `v` joins in memory, as whole vectors.
 #[inline(always)]
 pub fn rare<V: Copy>(cond: bool, mut v: V, fix: impl FnOnce(V) -> V) -> V {
     if cond {
