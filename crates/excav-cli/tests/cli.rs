@@ -13,9 +13,11 @@
 
 use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader, Read};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Stdio};
-use std::sync::atomic::{AtomicUsize, Ordering};
+
+mod common;
+use common::Tmp;
 
 /// The SPEC's column order (docs/conventions.md "Names"); further columns may follow.
 const SPEC_COLUMNS: [&str; 21] = [
@@ -51,54 +53,6 @@ const PAPER_MOVING_K_X: f64 = 1200.0;
 // ---------------------------------------------------------------------------
 // Helpers
 // ---------------------------------------------------------------------------
-
-/// A scratch directory under the system temp dir, removed on drop.
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(tag: &str) -> Self {
-        static COUNTER: AtomicUsize = AtomicUsize::new(0);
-        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-        let p =
-            std::env::temp_dir().join(format!("excav-cli-test-{tag}-{}-{n}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&p);
-        std::fs::create_dir_all(&p).expect("create temp dir");
-        TempDir(p)
-    }
-
-    fn path(&self, name: &str) -> PathBuf {
-        self.0.join(name)
-    }
-
-    /// `path(name)` as a `String`, for command-line arguments.
-    fn arg(&self, name: &str) -> String {
-        self.path(name)
-            .to_str()
-            .expect("utf-8 temp path")
-            .to_owned()
-    }
-
-    /// Names of the entries in the directory, sorted.
-    fn entries(&self) -> Vec<String> {
-        let mut v: Vec<String> = std::fs::read_dir(&self.0)
-            .expect("read temp dir")
-            .map(|e| {
-                e.expect("dir entry")
-                    .file_name()
-                    .to_string_lossy()
-                    .into_owned()
-            })
-            .collect();
-        v.sort();
-        v
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
 
 /// The outcome of one run of the binary.
 struct Out {
@@ -314,14 +268,14 @@ fn assert_input_error<S: AsRef<str>>(args: &[S], needles: &[&str]) -> Out {
 /// `excav run --csv DIR/out.csv ARGS...` must fail as bad input and leave the
 /// directory empty (no CSV, no `.meta`, no temporary).
 fn assert_run_input_error(args: &[&str], needles: &[&str]) {
-    let dir = TempDir::new("bad");
-    let mut full = vec!["run".to_owned(), "--csv".to_owned(), dir.arg("out.csv")];
+    let dir = Tmp::new("bad");
+    let mut full = vec!["run".to_owned(), "--csv".to_owned(), dir.path("out.csv")];
     full.extend(args.iter().map(|s| (*s).to_owned()));
     assert_input_error(&full, needles);
     assert!(
-        dir.entries().is_empty(),
+        dir.names().is_empty(),
         "{args:?} left files behind: {:?}",
-        dir.entries()
+        dir.names()
     );
 }
 
@@ -331,8 +285,8 @@ fn assert_run_input_error(args: &[&str], needles: &[&str]) {
 
 #[test]
 fn paper_moving_pd_full_csv_matches_spec_and_metrics() {
-    let dir = TempDir::new("full");
-    let csv_path = dir.arg("out.csv");
+    let dir = Tmp::new("full");
+    let csv_path = dir.path("out.csv");
     let stdout = excav(&[
         "run",
         "--scenario",
@@ -421,7 +375,7 @@ fn paper_moving_pd_full_csv_matches_spec_and_metrics() {
     assert!(csv.column("x_f").iter().all(|v| *v == 0.0));
 
     // The sidecar records provenance and the whole scenario.
-    let meta_path = dir.arg("out.csv.meta");
+    let meta_path = dir.path("out.csv.meta");
     let meta = std::fs::read_to_string(&meta_path).expect("out.csv.meta exists");
     let kv = parse_kv(&meta);
     assert_eq!(kv["meta.controller"].0, "pd");
@@ -431,14 +385,14 @@ fn paper_moving_pd_full_csv_matches_spec_and_metrics() {
     assert_eq!(kv["soil.setpoint"].0, "moving");
 
     // Rerunning the sidecar reproduces the CSV byte for byte.
-    let csv2 = dir.arg("out2.csv");
+    let csv2 = dir.path("out2.csv");
     let stdout2 = excav(&["run", "--scenario", &meta_path, "--csv", &csv2]).ok();
     assert_same_file(&csv_path, &csv2, "rerun from out.csv.meta");
     // And the same metrics (all lines but the scenario name).
     let body = |s: &str| s.lines().skip(1).collect::<Vec<_>>().join("\n");
     assert_eq!(body(&stdout), body(&stdout2));
     assert_eq!(
-        dir.entries(),
+        dir.names(),
         ["out.csv", "out.csv.meta", "out2.csv", "out2.csv.meta"]
     );
 }
@@ -448,8 +402,8 @@ fn paper_moving_pd_full_csv_matches_spec_and_metrics() {
 /// (≈ 75 N at 15 cm) and drops to zero when the set point jumps to the tip.
 #[test]
 fn paper_moving_pd_soil_spring_shows_sawtooth() {
-    let dir = TempDir::new("saw");
-    let csv_path = dir.arg("out.csv");
+    let dir = Tmp::new("saw");
+    let csv_path = dir.path("out.csv");
     let stdout = pd_dig_every_10(&csv_path);
     let csv = Csv::read(Path::new(&csv_path));
     assert_eq!(csv.rows.len(), 7_001);
@@ -513,8 +467,8 @@ fn pd_dig_every_10(csv_path: &str) -> String {
 // in its spring-damper part f_bk_x, logged beside it.
 #[test]
 fn paper_moving_pd_soil_force_drops_at_each_soil_failure() {
-    let dir = TempDir::new("fx");
-    let csv_path = dir.arg("out.csv");
+    let dir = Tmp::new("fx");
+    let csv_path = dir.path("out.csv");
     pd_dig_every_10(&csv_path);
     let csv = Csv::read(Path::new(&csv_path));
     let fx: Vec<f64> = csv.column("f_bk_x").iter().map(|v| v.abs()).collect();
@@ -539,10 +493,10 @@ fn paper_fixed_pd_does_not_reach_the_end() {
 
 #[test]
 fn every_n_sets_the_row_count() {
-    let dir = TempDir::new("every");
+    let dir = Tmp::new("every");
     // 70 000 steps: rows at k = 0, N, 2N, ... <= 70 000.
     for (every, rows, last_t) in [("1000", 71, 70.0), ("3", 23_334, 69.999)] {
-        let p = dir.arg(&format!("e{every}.csv"));
+        let p = dir.path(&format!("e{every}.csv"));
         excav(&["run", "--controller", "pd", "--every", every, "--csv", &p]).ok();
         let t = Csv::read(Path::new(&p)).column("t_s");
         assert_eq!(t.len(), rows, "--every {every}");
@@ -552,7 +506,7 @@ fn every_n_sets_the_row_count() {
         assert!((t[1] - n * 1e-3).abs() < 1e-12, "--every {every}");
     }
     // `--flag=value` forms work too.
-    let p = dir.arg("inline.csv");
+    let p = dir.path("inline.csv");
     excav(&[
         "run",
         "--every=7000",
@@ -574,8 +528,8 @@ fn coarse_dt_names_the_stable_substeps() {
 
 #[test]
 fn coarse_dt_with_auto_substeps_runs() {
-    let dir = TempDir::new("auto");
-    let p = dir.arg("out.csv");
+    let dir = Tmp::new("auto");
+    let p = dir.path("out.csv");
     let stdout = excav(&[
         "run",
         "--scenario",
@@ -601,10 +555,10 @@ fn coarse_dt_with_auto_substeps_runs() {
 /// The rerun from a `.meta` written at `--every 10` should write the same rows.
 #[test]
 fn rerun_from_meta_keeps_every() {
-    let dir = TempDir::new("meta-every");
-    let (a, b) = (dir.arg("a.csv"), dir.arg("b.csv"));
+    let dir = Tmp::new("meta-every");
+    let (a, b) = (dir.path("a.csv"), dir.path("b.csv"));
     excav(&["run", "--controller", "pd", "--every", "10", "--csv", &a]).ok();
-    excav(&["run", "--scenario", &dir.arg("a.csv.meta"), "--csv", &b]).ok();
+    excav(&["run", "--scenario", &dir.path("a.csv.meta"), "--csv", &b]).ok();
     assert_same_file(&a, &b, "rerun from a.csv.meta");
 }
 
@@ -664,12 +618,12 @@ fn unreachable_path_names_the_first_unreachable_point() {
     );
     // A path that leaves the workspace part way: the first point is named, not
     // the end point (-2.5).
-    let dir = TempDir::new("unreach");
+    let dir = Tmp::new("unreach");
     let o = assert_input_error(
         &[
             "run",
             "--csv",
-            &dir.arg("out.csv"),
+            &dir.path("out.csv"),
             "--set",
             "path.end_x=-2.5",
         ],
@@ -678,7 +632,7 @@ fn unreachable_path_names_the_first_unreachable_point() {
     let t = number_after(&o.stderr, "t = ");
     assert!(t > 0.0 && t < 60.0, "first unreachable time {t}");
     assert!(!o.stderr.contains("-2.5000"), "{}", o.stderr);
-    assert!(dir.entries().is_empty());
+    assert!(dir.names().is_empty());
 }
 
 #[test]
@@ -733,9 +687,9 @@ fn unknown_scenario_name_is_rejected() {
 
 #[test]
 fn scenario_file_errors_name_the_line() {
-    let dir = TempDir::new("files");
+    let dir = Tmp::new("files");
     let write = |name: &str, text: &str| {
-        let p = dir.arg(name);
+        let p = dir.path(name);
         std::fs::write(&p, text).unwrap();
         p
     };
@@ -762,21 +716,21 @@ fn scenario_file_errors_name_the_line() {
     ];
     for (file, needles) in &cases {
         let needles: Vec<&str> = needles.iter().map(String::as_str).collect();
-        let csv = dir.arg("out.csv");
+        let csv = dir.path("out.csv");
         assert_input_error(&["run", "--scenario", file, "--csv", &csv], &needles);
         assert_input_error(&["scenario", "show", file], &needles);
     }
-    assert_eq!(dir.entries(), ["dup.scn", "num.scn", "unk.scn"]);
+    assert_eq!(dir.names(), ["dup.scn", "num.scn", "unk.scn"]);
 }
 
 #[test]
 fn missing_or_unreadable_scenario_file_is_rejected() {
-    let dir = TempDir::new("missing");
-    let missing = dir.arg("missing.scn");
+    let dir = Tmp::new("missing");
+    let missing = dir.path("missing.scn");
     assert_run_input_error(&["--scenario", &missing], &[&missing]);
     assert_input_error(&["scenario", "show", &missing], &[&missing]);
     // A directory exists but is not a readable file.
-    let sub = dir.arg("adir");
+    let sub = dir.path("adir");
     std::fs::create_dir(&sub).unwrap();
     assert_run_input_error(&["--scenario", &sub], &[&sub]);
 }
@@ -795,21 +749,21 @@ fn scenario_show_rejects_bad_overrides() {
 
 #[test]
 fn unwritable_csv_path_is_an_input_error() {
-    let dir = TempDir::new("nodir");
-    let p = dir.arg("no/such/dir/out.csv");
+    let dir = Tmp::new("nodir");
+    let p = dir.path("no/such/dir/out.csv");
     assert_input_error(&["run", "--csv", &p], &[&p]);
-    assert!(dir.entries().is_empty());
+    assert!(dir.names().is_empty());
 }
 
 /// `--csv` naming a directory: the rename fails after the whole run, and the
 /// temporary `PATH.tmp.PID` (a complete CSV) must not be left behind.
 #[test]
 fn csv_rename_failure_leaves_no_temporary() {
-    let dir = TempDir::new("isdir");
-    let p = dir.arg("out.csv");
+    let dir = Tmp::new("isdir");
+    let p = dir.path("out.csv");
     std::fs::create_dir(&p).unwrap();
     assert_input_error(&["run", "--every", "100", "--csv", &p], &[&p]);
-    assert_eq!(dir.entries(), ["out.csv"], "a temporary was left behind");
+    assert_eq!(dir.names(), ["out.csv"], "a temporary was left behind");
 }
 
 // ---------------------------------------------------------------------------
@@ -819,8 +773,8 @@ fn csv_rename_failure_leaves_no_temporary() {
 /// Runs a failing dig with `--csv` and checks exit 1, the message, the status
 /// line and the empty directory. Returns (t, step) of the failure.
 fn assert_simulation_failure(args: &[&str], status_word: &str) -> (f64, u64) {
-    let dir = TempDir::new("fail");
-    let mut full = vec!["run".to_owned(), "--csv".to_owned(), dir.arg("out.csv")];
+    let dir = Tmp::new("fail");
+    let mut full = vec!["run".to_owned(), "--csv".to_owned(), dir.path("out.csv")];
     full.extend(args.iter().map(|s| (*s).to_owned()));
     let o = excav(&full);
     assert_eq!(
@@ -843,11 +797,7 @@ fn assert_simulation_failure(args: &[&str], status_word: &str) -> (f64, u64) {
         "stdout:\n{}",
         o.stdout
     );
-    assert!(
-        dir.entries().is_empty(),
-        "{args:?} left {:?}",
-        dir.entries()
-    );
+    assert!(dir.names().is_empty(), "{args:?} left {:?}", dir.names());
     (t, step)
 }
 
@@ -921,9 +871,9 @@ fn scenario_show_prints_commented_key_values() {
 
 #[test]
 fn scenario_show_round_trips_through_a_file() {
-    let dir = TempDir::new("show");
+    let dir = Tmp::new("show");
     let text = excav(&["scenario", "show", "paper-moving"]).ok();
-    let file = dir.arg("moving.scn");
+    let file = dir.path("moving.scn");
     std::fs::write(&file, &text).unwrap();
     let again = excav(&["scenario", "show", &file]).ok();
     let tail = |s: &str| s.lines().skip(1).collect::<Vec<_>>().join("\n");
@@ -1087,8 +1037,8 @@ fn closed_stdout_exits_quietly() {
 
 #[test]
 fn external_controller_is_refused_with_a_pointer_to_python() {
-    let dir = TempDir::new("external");
-    let csv = dir.arg("x.csv");
+    let dir = Tmp::new("external");
+    let csv = dir.path("x.csv");
     // From the flag, and from a scenario file's control.controller.
     let flag = excav(&["run", "--controller", "external", "--csv", &csv]);
     assert_eq!(flag.code, 2, "{}", flag.stderr);
@@ -1098,7 +1048,7 @@ fn external_controller_is_refused_with_a_pointer_to_python() {
         "{}",
         flag.stderr
     );
-    let file = dir.arg("ext.scenario");
+    let file = dir.path("ext.scenario");
     std::fs::write(&file, "control.controller = external\n").unwrap();
     let from_file = excav(&["run", "--scenario", &file]);
     assert_eq!(from_file.code, 2, "{}", from_file.stderr);
@@ -1108,5 +1058,5 @@ fn external_controller_is_refused_with_a_pointer_to_python() {
         from_file.stderr
     );
     // Nothing was written: the scenario file is all there is.
-    assert_eq!(dir.entries(), ["ext.scenario"]);
+    assert_eq!(dir.names(), ["ext.scenario"]);
 }

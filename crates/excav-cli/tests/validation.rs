@@ -4,8 +4,10 @@
 //! once); a byte-order mark is accepted and an empty file is an error; huge
 //! values are echoed cut.
 
-use std::path::PathBuf;
 use std::process::{Command, Output};
+
+mod common;
+use common::Tmp;
 
 fn excav(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_excav"))
@@ -16,15 +18,6 @@ fn excav(args: &[&str]) -> Output {
 
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-/// A scratch file under the system temp dir (unique per test and process).
-fn scratch(name: &str, bytes: &[u8]) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("excav-validation-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let p = dir.join(name);
-    std::fs::write(&p, bytes).unwrap();
-    p
 }
 
 #[test]
@@ -54,9 +47,9 @@ fn show_rejects_what_run_rejects_with_the_same_error() {
 
 #[test]
 fn a_bad_meta_every_is_rejected_by_show_too() {
-    let p = scratch("bad-every.meta", b"meta.every = 0\nbase = paper-fixed\n");
-    let p = p.to_str().unwrap();
-    for args in [vec!["run", "--scenario", p], vec!["scenario", "show", p]] {
+    let d = Tmp::new("validation-meta");
+    let p = d.file("bad-every.meta", b"meta.every = 0\nbase = paper-fixed\n");
+    for args in [vec!["run", "--scenario", &p], vec!["scenario", "show", &p]] {
         let o = excav(&args);
         assert_eq!(o.status.code(), Some(2), "{args:?}");
         assert!(stderr(&o).contains("meta.every"), "{}", stderr(&o));
@@ -73,19 +66,20 @@ fn scenario_files_are_capped_bom_ok_empty_refused() {
     assert!(e.contains("/dev/zero") && e.contains("1 MiB"), "{e}");
     assert!(t.elapsed().as_secs() < 20);
     // A file just over the cap, of comments.
-    let big = scratch("big.scn", &vec![b'#'; (1 << 20) + 1]);
-    let o = excav(&["scenario", "show", big.to_str().unwrap()]);
+    let d = Tmp::new("validation-files");
+    let big = d.file("big.scn", &vec![b'#'; (1 << 20) + 1]);
+    let o = excav(&["scenario", "show", &big]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("1 MiB"), "{}", stderr(&o));
     // A byte-order mark is skipped.
-    let bom = scratch("bom.scn", b"\xef\xbb\xbfsoil.k_x = 1500\n");
-    let o = excav(&["scenario", "show", bom.to_str().unwrap()]);
+    let bom = d.file("bom.scn", b"\xef\xbb\xbfsoil.k_x = 1500\n");
+    let o = excav(&["scenario", "show", &bom]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(String::from_utf8_lossy(&o.stdout).contains("soil.k_x = 1500 "));
     // Empty, or only comments: an error saying so.
     for (name, text) in [("empty.scn", &b""[..]), ("comments.scn", b"# nothing\n\n")] {
-        let p = scratch(name, text);
-        let o = excav(&["run", "--scenario", p.to_str().unwrap()]);
+        let p = d.file(name, text);
+        let o = excav(&["run", "--scenario", &p]);
         assert_eq!(o.status.code(), Some(2));
         assert!(stderr(&o).contains("empty"), "{}", stderr(&o));
     }

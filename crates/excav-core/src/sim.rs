@@ -1146,6 +1146,37 @@ crate::snapshot::persist!(MetricsAcc {
     blocked,
 });
 
+/// The plant point in a saved state: its trig, which the state's angles
+/// alone do not give (it is shifted by angle sums between refreshes); the
+/// rest is a function of the state, formed again by [`Simulator::load_state`].
+impl crate::snapshot::Persist for PlantPoint {
+    fn save(&self, out: &mut Vec<u64>) {
+        self.trig.s.save(out);
+        self.trig.c.save(out);
+    }
+    fn load(&mut self, w: &mut crate::snapshot::Words<'_>) -> Result<()> {
+        self.trig.s.load(w)?;
+        self.trig.c.load(w)
+    }
+}
+
+crate::snapshot::persist!(Simulator {
+    x,
+    tau_prev,
+    k,
+    desired,
+    rec,
+    acc,
+    metric_filter,
+    sensor,
+    tau_applied,
+    saturated,
+    point,
+    trig_shifts,
+    soil,
+    ctrl,
+});
+
 /// The first word of a saved state: "excavst" and a layout version.
 const STATE_MAGIC: u64 = u64::from_le_bytes(*b"excavst\x01");
 
@@ -1154,23 +1185,8 @@ impl Simulator {
     /// back by [`Simulator::load_state`] into a simulator of the same
     /// scenario, it steps on to exactly the numbers this one steps to.
     pub fn save_state(&self) -> Vec<u64> {
-        use crate::snapshot::Persist;
         let mut out = vec![STATE_MAGIC];
-        self.x.save(&mut out);
-        self.tau_prev.save(&mut out);
-        self.k.save(&mut out);
-        self.desired.save(&mut out);
-        self.rec.save(&mut out);
-        self.acc.save(&mut out);
-        self.metric_filter.save(&mut out);
-        self.sensor.save(&mut out);
-        self.tau_applied.save(&mut out);
-        self.saturated.save(&mut out);
-        self.point.trig.s.save(&mut out);
-        self.point.trig.c.save(&mut out);
-        self.trig_shifts.save(&mut out);
-        self.soil.save(&mut out);
-        self.ctrl.save(&mut out);
+        crate::snapshot::Persist::save(self, &mut out);
         out
     }
 
@@ -1185,28 +1201,18 @@ impl Simulator {
         if w.word()? != STATE_MAGIC {
             return Err(mismatch());
         }
-        next.x.load(&mut w)?;
-        next.tau_prev.load(&mut w)?;
-        next.k.load(&mut w)?;
-        next.desired.load(&mut w)?;
-        next.rec.load(&mut w)?;
-        next.acc.load(&mut w)?;
-        next.metric_filter.load(&mut w)?;
-        next.sensor.load(&mut w)?;
-        next.tau_applied.load(&mut w)?;
-        next.saturated.load(&mut w)?;
-        let mut trig = next.point.trig;
-        trig.s.load(&mut w)?;
-        trig.c.load(&mut w)?;
-        next.trig_shifts.load(&mut w)?;
-        next.soil.load(&mut w)?;
-        next.ctrl.load(&mut w)?;
+        next.load(&mut w)?;
         if !w.is_empty() || next.k > next.cfg.n_steps {
             return Err(mismatch());
         }
-        // The plant point is a function of the state read (the arm, the
-        // soil, the trig and the rates), as `step` forms it.
-        next.point = PlantPoint::at_state(next.arm.coeffs(), &next.soil, trig, &next.qd().into());
+        // The rest of the plant point is a function of the state read (the
+        // arm, the soil, the trig and the rates), as `step` forms it.
+        next.point = PlantPoint::at_state(
+            next.arm.coeffs(),
+            &next.soil,
+            next.point.trig,
+            &next.qd().into(),
+        );
         *self = next;
         Ok(())
     }

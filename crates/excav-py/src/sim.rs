@@ -552,6 +552,7 @@ pub struct PySimulator {
 }
 
 /// What stepping changes.
+#[derive(Clone)]
 struct Live {
     sim: Simulator,
     /// The error that ended the run, repeated by every later step.
@@ -762,10 +763,8 @@ impl PySimulator {
     /// a failure. `set_state` of it, on this simulator or another of the
     /// same scenario, steps on to the same bits as this one does from here.
     fn get_state(&self) -> PyResult<PySimulatorState> {
-        let live = self.live()?;
         Ok(PySimulatorState {
-            sim: live.sim.clone(),
-            failure: live.failure.clone(),
+            live: self.live()?.clone(),
             scenario: self.scenario.clone(),
         })
     }
@@ -790,20 +789,14 @@ impl PySimulator {
                  a state from get_state() of a Simulator of this scenario and controller",
             ));
         }
-        let mut live = self.live()?;
-        live.sim = state.sim.clone();
-        live.failure = state.failure.clone();
+        *self.live()? = state.live.clone();
         Ok(())
     }
 
     /// An independent copy, at the same state (`copy.copy`).
     fn __copy__(&self) -> PyResult<PySimulator> {
-        let live = self.live()?;
         Ok(PySimulator {
-            live: std::sync::Mutex::new(Live {
-                sim: live.sim.clone(),
-                failure: live.failure.clone(),
-            }),
+            live: std::sync::Mutex::new(self.live()?.clone()),
             scenario: self.scenario.clone(),
         })
     }
@@ -816,13 +809,7 @@ impl PySimulator {
     /// Pickles as the scenario's text, the state's words and the failure.
     fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Pickled<'py>> {
         let live = self.live()?;
-        pickled(
-            py,
-            "_simulator_from_pickle",
-            &self.scenario,
-            &live.sim,
-            &live.failure,
-        )
+        pickled(py, "_simulator_from_pickle", &self.scenario, &live)
     }
 
     fn __repr__(&self) -> PyResult<String> {
@@ -841,8 +828,7 @@ impl PySimulator {
 /// it to `Simulator.set_state` to go back to it.
 #[pyclass(name = "SimulatorState", module = "excav._excav", frozen)]
 pub struct PySimulatorState {
-    sim: Simulator,
-    failure: Option<Error>,
+    live: Live,
     scenario: Scenario,
 }
 
@@ -851,19 +837,19 @@ impl PySimulatorState {
     /// Simulated time of the snapshot, s.
     #[getter]
     fn t(&self) -> f64 {
-        self.sim.time()
+        self.live.sim.time()
     }
 
     /// Control step of the snapshot.
     #[getter]
     fn step_index(&self) -> u64 {
-        self.sim.step_index()
+        self.live.sim.step_index()
     }
 
     /// The record at the snapshot, as `Simulator.state`.
     #[getter]
     fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        state_dict(py, self.sim.record())
+        state_dict(py, self.live.sim.record())
     }
 
     /// The scenario of the simulator it was taken from.
@@ -886,21 +872,15 @@ impl PySimulatorState {
 
     /// Pickles as the scenario's text, the state's words and the failure.
     fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Pickled<'py>> {
-        pickled(
-            py,
-            "_state_from_pickle",
-            &self.scenario,
-            &self.sim,
-            &self.failure,
-        )
+        pickled(py, "_state_from_pickle", &self.scenario, &self.live)
     }
 
     fn __repr__(&self) -> String {
         format!(
             "<excav.SimulatorState controller={} t={} s step={}>",
             self.scenario.controller.name(),
-            self.sim.time(),
-            self.sim.step_index()
+            self.live.sim.time(),
+            self.live.sim.step_index()
         )
     }
 }
@@ -921,10 +901,9 @@ fn pickled<'py>(
     py: Python<'py>,
     ctor: &str,
     scenario: &Scenario,
-    sim: &Simulator,
-    failure: &Option<Error>,
+    live: &Live,
 ) -> PyResult<Pickled<'py>> {
-    let failure = match failure {
+    let failure = match &live.failure {
         None => None,
         Some(Error::Diverged { t, step }) => Some(("diverged".to_string(), *t, *step, 0.0, 0.0)),
         Some(Error::Unreachable { t, step, x, y }) => {
@@ -936,7 +915,8 @@ fn pickled<'py>(
             )));
         }
     };
-    let bytes: Vec<u8> = sim
+    let bytes: Vec<u8> = live
+        .sim
         .save_state()
         .iter()
         .flat_map(|w| w.to_le_bytes())
@@ -945,13 +925,13 @@ fn pickled<'py>(
     Ok((f, (scenario.to_text(), PyBytes::new(py, &bytes), failure)))
 }
 
-/// The simulator, failure and scenario a pickle describes.
+/// The simulator (with its failure) and scenario a pickle describes.
 fn unpickled(
     py: Python<'_>,
     text: &str,
     state: &[u8],
     failure: FailureArgs,
-) -> PyResult<(Simulator, Option<Error>, Scenario)> {
+) -> PyResult<(Live, Scenario)> {
     let bad = || {
         param_err(
             py,
@@ -977,7 +957,7 @@ fn unpickled(
         }
         Some(_) => return Err(bad()),
     };
-    Ok((sim, failure, sc))
+    Ok((Live { sim, failure }, sc))
 }
 
 /// Rebuilds a pickled `Simulator`.
@@ -988,9 +968,9 @@ pub fn _simulator_from_pickle(
     state: &[u8],
     failure: FailureArgs,
 ) -> PyResult<PySimulator> {
-    let (sim, failure, scenario) = unpickled(py, text, state, failure)?;
+    let (live, scenario) = unpickled(py, text, state, failure)?;
     Ok(PySimulator {
-        live: std::sync::Mutex::new(Live { sim, failure }),
+        live: std::sync::Mutex::new(live),
         scenario,
     })
 }
@@ -1003,10 +983,6 @@ pub fn _state_from_pickle(
     state: &[u8],
     failure: FailureArgs,
 ) -> PyResult<PySimulatorState> {
-    let (sim, failure, scenario) = unpickled(py, text, state, failure)?;
-    Ok(PySimulatorState {
-        sim,
-        failure,
-        scenario,
-    })
+    let (live, scenario) = unpickled(py, text, state, failure)?;
+    Ok(PySimulatorState { live, scenario })
 }

@@ -3,14 +3,18 @@
 #![allow(dead_code)] // each test binary uses its own part
 
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// A scratch directory under the system temp dir, removed on drop.
 pub struct Tmp(pub PathBuf);
 
 impl Tmp {
-    /// A fresh, empty `excav-TAG-PID` directory.
+    /// A fresh, empty `excav-TAG-PID-N` directory.
     pub fn new(tag: &str) -> Self {
-        let p = std::env::temp_dir().join(format!("excav-{tag}-{}", std::process::id()));
+        // Unique per call too, so tests that share a tag never share a directory.
+        static COUNTER: AtomicUsize = AtomicUsize::new(0);
+        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+        let p = std::env::temp_dir().join(format!("excav-{tag}-{}-{n}", std::process::id()));
         let _ = std::fs::remove_dir_all(&p);
         std::fs::create_dir_all(&p).unwrap();
         Tmp(p)
@@ -19,6 +23,12 @@ impl Tmp {
     /// The path of `name` inside, as text (for command lines).
     pub fn path(&self, name: &str) -> String {
         self.0.join(name).display().to_string()
+    }
+
+    /// Writes `bytes` to `name` inside; its path, as text.
+    pub fn file(&self, name: &str, bytes: &[u8]) -> String {
+        std::fs::write(self.0.join(name), bytes).unwrap();
+        self.path(name)
     }
 
     /// The names of the entries inside, sorted.
