@@ -64,6 +64,7 @@ fn input<'a>(
         desired: des,
         arm,
         elbow: Elbow::Up,
+        offset: Vector2::zeros(),
     }
 }
 

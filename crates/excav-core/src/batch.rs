@@ -11,10 +11,12 @@
 //!
 //! The lane kernel covers the homogeneous ratchet soil over flat ground
 //! (fixed or moving set point), the one-pass trench, ideal sensors,
-//! actuators with torque limits at most, and the `pd`, `compliance` and `adaptive` controllers without
-//! gravity compensation ([`lane_kernel_covers`]); everything else (layers,
-//! rock, random field, carving, FEE, multi-pass paths, sensor models, motor
-//! lag and joint friction, `external`, gravity compensation) runs through the scalar path.
+//! actuators with torque limits at most, and the `pd`, `compliance`,
+//! `adaptive` and `external` controllers without gravity compensation, with
+//! an accommodation from outside ([`lane_kernel_covers`]); everything else
+//! (layers, rock, random field, carving, FEE, multi-pass paths, sensor
+//! models, motor lag and joint friction, gravity compensation) runs through
+//! the scalar path.
 
 use crate::actuator::saturate;
 use crate::arm::{Arm, ArmCoeffs, Trig};
@@ -22,7 +24,7 @@ use crate::control::adaptive::{AdaptiveLaw, AdaptiveState};
 use crate::control::compliance::{accommodation, filter_step};
 use crate::control::pd::{command_errors, pd_torque};
 use crate::control::trajectory::trench_point;
-use crate::control::{AnyController, ControllerKind};
+use crate::control::{AnyController, ControllerKind, with_offset};
 use crate::error::{Error, Result};
 use crate::lanes::{Isa, LaneKernel, Lanes, Mask, Real, dispatch, each, rare};
 use crate::sim::{
@@ -39,14 +41,13 @@ pub fn lane_kernel_covers(sim: &Simulator) -> bool {
         AnyController::Pd(p) => p.gravity_comp,
         AnyController::Compliance(c) => c.pd.gravity_comp,
         AnyController::Adaptive(a) => a.pd.gravity_comp,
-        AnyController::External(_) => return false,
+        AnyController::External(_) => false,
     };
     !gravity_comp
         && sim.soil.is_flat_homogeneous()
         && sim.cfg.actuator.is_lane_kernel()
         && sim.sensor.is_ideal()
         && sim.path.passes <= 1
-        && sim.k == 0
 }
 
 /// Where a batch takes its digs from and hands its results to.
@@ -102,11 +103,9 @@ impl<J: Jobs> LaneKernel for Kernel<'_, J> {
         }
         while live > 0 {
             b.step();
-            // Idle lanes have an infinite step count: none of them ends.
-            if !(b.failed || b.k.ge(b.n_steps).any()) {
+            if !b.any_ended() {
                 continue;
             }
-            b.failed = false;
             for i in 0..W {
                 let Some(id) = b.job[i] else { continue };
                 let out = if let Some(e) = b.err[i].take() {
@@ -159,6 +158,12 @@ pub struct Batch<const W: usize> {
     kd: [Lanes<W>; 3],
     /// Joint torque limits (0: none), N·m.
     limit: [Lanes<W>; 3],
+    /// The torque an `external` controller holds (before the limits), N·m.
+    ext: [Lanes<W>; 3],
+    /// The accommodation from outside, m ([`Batch::set_offset`]).
+    offset: [Lanes<W>; 2],
+    /// Whether some lane's offset is nonzero.
+    has_offset: bool,
     alpha: [Lanes<W>; 2],
     beta0: [Lanes<W>; 2],
     beta1: [Lanes<W>; 2],
@@ -231,6 +236,9 @@ impl<const W: usize> Batch<W> {
             kp: [z; 3],
             kd: [z; 3],
             limit: [z; 3],
+            ext: [z; 3],
+            offset: [z; 2],
+            has_offset: false,
             alpha: [z; 2],
             beta0: [z; 2],
             beta1: [z; 2],
@@ -268,6 +276,33 @@ impl<const W: usize> Batch<W> {
         self.job[i].is_some()
     }
 
+    /// Whether some lane may have ended (failed, or reached its last step)
+    /// since this was last asked: the cheap test before [`Batch::has_ended`].
+    #[inline(always)]
+    pub fn any_ended(&mut self) -> bool {
+        // Idle lanes have an infinite step count: none of them ends.
+        let ended = self.failed || self.k.ge(self.n_steps).any();
+        self.failed = false;
+        ended
+    }
+
+    /// Whether busy lane `i` has failed or reached its last step.
+    pub fn has_ended(&self, i: usize) -> bool {
+        self.job[i].is_some() && (self.err[i].is_some() || self.k.lane(i) >= self.n_steps.lane(i))
+    }
+
+    /// Lane `i`'s failure, taken out (None: it has not failed).
+    pub fn take_error(&mut self, i: usize) -> Option<Error> {
+        self.err[i].take()
+    }
+
+    /// Makes lane `i` idle (it steps on, unread, as a copy of the others' work).
+    pub fn idle(&mut self, i: usize) {
+        self.job[i] = None;
+        self.err[i] = None;
+        self.n_steps.set_lane(i, f64::INFINITY);
+    }
+
     /// Loads lane `i` from the next job of `jobs`; false (the lane idles, a
     /// copy of the others' work) when there is none.
     fn refill<J: Jobs>(&mut self, i: usize, jobs: &mut J) -> bool {
@@ -279,13 +314,12 @@ impl<const W: usize> Batch<W> {
             self.load(i, id, &sim);
             return true;
         }
-        self.job[i] = None;
-        self.n_steps.set_lane(i, f64::INFINITY);
+        self.idle(i);
         false
     }
 
-    /// Puts the simulator `sim` (at step 0, covered by the lane kernel and
-    /// of this batch's controller and substeps) into lane `i` as job `id`.
+    /// Puts the simulator `sim` (covered by the lane kernel, of this batch's
+    /// controller and substeps, at any step) into lane `i` as job `id`.
     pub fn load(&mut self, i: usize, id: usize, sim: &Simulator) {
         debug_assert!(lane_kernel_covers(sim) && sim.ctrl.kind() == self.kind);
         debug_assert_eq!(sim.cfg.substeps, self.substeps);
@@ -343,7 +377,7 @@ impl<const W: usize> Batch<W> {
         set(&mut self.m_rate_gain, sim.metric_filter.rate_gain);
         set2(&mut self.m_fhat, sim.metric_filter.fhat.into());
         let pd = match &sim.ctrl {
-            AnyController::Pd(p) => p,
+            AnyController::Pd(p) => Some(p),
             AnyController::Compliance(c) => {
                 set2(&mut self.alpha, c.alpha.into());
                 set2(&mut self.beta0, c.beta0.into());
@@ -352,7 +386,7 @@ impl<const W: usize> Batch<W> {
                 set(&mut self.decay, c.filter.decay);
                 set(&mut self.rate_gain, c.filter.rate_gain);
                 set2(&mut self.fhat, c.filter.fhat.into());
-                &c.pd
+                Some(&c.pd)
             }
             AnyController::Adaptive(a) => {
                 set(&mut self.decay, a.filter.decay);
@@ -360,14 +394,21 @@ impl<const W: usize> Batch<W> {
                 set2(&mut self.fhat, a.filter.fhat.into());
                 self.law.set_lane(i, &a.law);
                 self.adapt.set_lane(i, &a.state);
-                &a.pd
+                Some(&a.pd)
             }
-            AnyController::External(_) => unreachable!("lane_kernel_covers excludes external"),
+            AnyController::External(tau) => {
+                set3(&mut self.ext, (*tau).into());
+                None
+            }
         };
+        set2(&mut self.offset, sim.offset.into());
+        self.has_offset = self.offset_nonzero();
         set3(&mut self.limit, cfg.actuator.torque_limit);
         set(&mut self.saturated, if sim.saturated { 1.0 } else { 0.0 });
-        set3(&mut self.kp, pd.kp.into());
-        set3(&mut self.kd, pd.kd.into());
+        if let Some(pd) = pd {
+            set3(&mut self.kp, pd.kp.into());
+            set3(&mut self.kd, pd.kd.into());
+        }
         let x: [f64; 6] = sim.x.into();
         for (l, v) in self.x.iter_mut().zip(x) {
             l.set_lane(i, v);
@@ -395,6 +436,82 @@ impl<const W: usize> Batch<W> {
         }
         let qd = [self.x[3], self.x[4], self.x[5]];
         self.point = PlantPoint::at_state(&self.arm, &self.soil, trig, &qd);
+    }
+
+    /// Whether some lane's accommodation offset is nonzero.
+    fn offset_nonzero(&self) -> bool {
+        let zero = Lanes::<W>::splat(0.0);
+        !(self.offset[0].eq(zero) & self.offset[1].eq(zero)).all()
+    }
+
+    /// Lane `i`'s `external` torque (N·m, finite), held from this period on
+    /// and clamped by the limits: [`Simulator::set_external_torque`].
+    pub fn set_torque(&mut self, i: usize, tau: [f64; 3]) {
+        debug_assert_eq!(self.kind, ControllerKind::External);
+        let limit = self.limit.map(|l| l.lane(i));
+        let (sat, hit) = saturate(&limit, &tau);
+        for k in 0..3 {
+            self.ext[k].set_lane(i, tau[k]);
+            self.cmd[k].set_lane(i, sat[k]);
+        }
+        self.saturated.set_lane(i, if hit { 1.0 } else { 0.0 });
+    }
+
+    /// Lane `i`'s accommodation from outside (m, finite), from its next
+    /// command on: [`Simulator::set_accommodation_offset`].
+    pub fn set_offset(&mut self, i: usize, offset: [f64; 2]) {
+        debug_assert_ne!(self.kind, ControllerKind::External);
+        self.offset[0].set_lane(i, offset[0]);
+        self.offset[1].set_lane(i, offset[1]);
+        self.has_offset = self.offset_nonzero();
+    }
+
+    /// Control steps lane `i` has taken.
+    pub fn step_index(&self, i: usize) -> u64 {
+        self.k.lane(i) as u64
+    }
+
+    /// Lane `i`'s dig so far into `sim`, a simulator of the same scenario
+    /// (the one [`Batch::load`]ed, at any step): `sim` then steps on to the
+    /// bits the lane steps to. The lane is left as it was.
+    pub fn unload(&self, i: usize, sim: &mut Simulator) {
+        let v2 = |x: &[Lanes<W>; 2]| Vector2::new(x[0].lane(i), x[1].lane(i));
+        let v3 = |x: &[Lanes<W>; 3]| Vector3::new(x[0].lane(i), x[1].lane(i), x[2].lane(i));
+        let x: [f64; 6] = std::array::from_fn(|k| self.x[k].lane(i));
+        sim.x = x.into();
+        sim.k = self.k.lane(i) as u64;
+        // Ideal actuators (the lane kernel's): the applied torque is the command.
+        sim.tau_prev = v3(&self.tau_prev);
+        sim.tau_applied = sim.tau_prev;
+        sim.saturated = self.saturated.lane(i) > 0.0;
+        sim.trig_shifts = self.shifts.lane(i) as u32;
+        sim.soil.env = v2(&self.soil.env);
+        sim.soil.in_soil = self.soil.in_soil.lane(i) > 0.0;
+        sim.soil.failures = self.failures.lane(i) as u32;
+        sim.metric_filter.fhat = v2(&self.m_fhat);
+        match &mut sim.ctrl {
+            AnyController::Pd(_) => {}
+            AnyController::Compliance(c) => c.filter.fhat = v2(&self.fhat),
+            AnyController::Adaptive(a) => {
+                a.filter.fhat = v2(&self.fhat);
+                a.state = self.adapt.lane(i);
+            }
+            AnyController::External(tau) => *tau = v3(&self.ext),
+        }
+        sim.offset = v2(&self.offset);
+        sim.acc = self.acc.lane(i);
+        sim.rec = self.record(i);
+        let mut trig = sim.point.trig;
+        for k in 0..3 {
+            trig.s[k] = self.point.trig.s[k].lane(i);
+            trig.c[k] = self.point.trig.c[k].lane(i);
+        }
+        sim.point = PlantPoint::at_state(sim.arm.coeffs(), &sim.soil, trig, &sim.qd().into());
+        // The desired motion as the scalar loop holds it (a function of the
+        // path point; a lane that failed out of reach keeps none).
+        let p = sim.path.eval(sim.time());
+        sim.desired.tip = Vector2::repeat(f64::NAN);
+        let _ = sim.update_desired(&p.pos, &p.vel);
     }
 
     /// The metrics of lane `i` so far.
@@ -428,14 +545,13 @@ impl<const W: usize> Batch<W> {
         r.ctrl.tau = r.tau;
         r.ctrl.q_cmd = v3(&self.r_q_cmd);
         r.ctrl.tip_cmd = r.tip_cmd;
+        r.ctrl.accommodation = v2(&self.r_xf);
         match self.kind {
             ControllerKind::Compliance => {
-                r.ctrl.accommodation = v2(&self.r_xf);
                 r.ctrl.fhat = v2(&self.fhat);
                 r.ctrl.beta = v2(&self.r_beta);
             }
             ControllerKind::Adaptive => {
-                r.ctrl.accommodation = v2(&self.r_xf);
                 r.ctrl.fhat = v2(&self.fhat);
                 r.ctrl.gains = self.adapt.gains.map(|g| v2(&g));
             }
@@ -621,26 +737,31 @@ impl<const W: usize> Batch<W> {
             }
             _ => [c(0.0); 2],
         };
-        let (q_cmd, e, tip_cmd) = if self.kind == ControllerKind::Pd {
-            let (q_cmd, e) = command_errors(&sol, &q, &trig);
-            (q_cmd, e, pos)
+        // An accommodation from outside (none for `external`).
+        let xf = if self.has_offset {
+            with_offset(xf, &self.offset)
         } else {
-            // Position accommodation (Eq. 12): the PD tracks x_c = x_d − x_f.
-            let tip_cmd = [pos[0] - xf[0], pos[1] - xf[1]];
-            let (wx, wy) = sol.wrist();
-            let (sol_c, reach_c) = self
-                .arm
-                .ik_wrist(wx - xf[0], wy - xf[1], self.phi, self.elbow);
-            self.fail(!reach_c, |i| Error::Unreachable {
-                t: t.lane(i),
-                step: step.lane(i) as u64,
-                x: tip_cmd[0].lane(i),
-                y: tip_cmd[1].lane(i),
-            });
-            let (q_cmd, e) = command_errors(&sol_c, &q, &trig);
-            (q_cmd, e, tip_cmd)
+            xf
         };
-        let tau = pd_torque(&self.kp, &self.kd, &e, &qd_des, &qd);
+        let (tau, q_cmd, tip_cmd) = if self.kind == ControllerKind::External {
+            // The held torque; θ_c is the desired angles (as recorded by
+            // the scalar loop), the command point the desired one.
+            let mut q_cmd = [c(0.0); 3];
+            for i in 0..W {
+                let a = sol.lane(i).angles();
+                for k in 0..3 {
+                    q_cmd[k].set_lane(i, a[k]);
+                }
+            }
+            (self.ext, q_cmd, pos)
+        } else {
+            let (q_cmd, e, tip_cmd) = self.command(&sol, &pos, &xf, &q, &trig, t, step);
+            (
+                pd_torque(&self.kp, &self.kd, &e, &qd_des, &qd),
+                q_cmd,
+                tip_cmd,
+            )
+        };
         let (tau, hit) = saturate(&self.limit, &tau);
         self.saturated = Real::select(hit, c(1.0), c(0.0));
         let finite = tau[0].is_finite() & tau[1].is_finite() & tau[2].is_finite();
@@ -662,5 +783,40 @@ impl<const W: usize> Batch<W> {
         self.r_force_bk = force_bk;
         self.r_xf = xf;
         self.r_depth_err = depth_err;
+    }
+
+    /// The PD's command at the desired IK `sol` (point `pos`) with the
+    /// accommodation `xf`: θ_c, the angle errors and the command point
+    /// (Eq. 12; the PD without an offset tracks `sol` itself).
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn command(
+        &mut self,
+        sol: &crate::arm::IkSolution<Lanes<W>>,
+        pos: &[Lanes<W>; 2],
+        xf: &[Lanes<W>; 2],
+        q: &[Lanes<W>; 3],
+        trig: &Trig<Lanes<W>>,
+        t: Lanes<W>,
+        step: Lanes<W>,
+    ) -> ([Lanes<W>; 3], [Lanes<W>; 3], [Lanes<W>; 2]) {
+        if self.kind == ControllerKind::Pd && !self.has_offset {
+            let (q_cmd, e) = command_errors(sol, q, trig);
+            return (q_cmd, e, *pos);
+        }
+        // Position accommodation (Eq. 12): the PD tracks x_c = x_d − x_f.
+        let tip_cmd = [pos[0] - xf[0], pos[1] - xf[1]];
+        let (wx, wy) = sol.wrist();
+        let (sol_c, reach_c) = self
+            .arm
+            .ik_wrist(wx - xf[0], wy - xf[1], self.phi, self.elbow);
+        self.fail(!reach_c, |i| Error::Unreachable {
+            t: t.lane(i),
+            step: step.lane(i) as u64,
+            x: tip_cmd[0].lane(i),
+            y: tip_cmd[1].lane(i),
+        });
+        let (q_cmd, e) = command_errors(&sol_c, q, trig);
+        (q_cmd, e, tip_cmd)
     }
 }

@@ -32,6 +32,7 @@ pub mod arm;
 pub mod batch;
 pub mod control;
 pub mod error;
+pub mod fleet;
 pub mod integrate;
 pub mod lanes;
 pub mod os;

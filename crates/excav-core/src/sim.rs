@@ -721,6 +721,9 @@ pub struct Simulator {
     pub(crate) ideal_actuator: bool,
     /// (sin, cos) of the path's bucket angle.
     pub(crate) phi_sc: (f64, f64),
+    /// An accommodation from outside, added to the controller's, m
+    /// ([`Simulator::set_accommodation_offset`]).
+    pub(crate) offset: Vector2<f64>,
 }
 
 impl Simulator {
@@ -760,6 +763,7 @@ impl Simulator {
             trig_shifts: 0,
             ideal_actuator: cfg.actuator == ActuatorParams::default(),
             phi_sc: path.bucket_angle.sin_cos(),
+            offset: Vector2::zeros(),
         };
         sim.reset()?;
         Ok(sim)
@@ -775,6 +779,7 @@ impl Simulator {
         self.sensor.reset();
         self.tau_applied = Vector3::zeros();
         self.saturated = false;
+        self.offset = Vector2::zeros();
         // No desired point yet: NaN compares unequal, so step 0 solves its IK.
         self.desired.tip = Vector2::repeat(f64::NAN);
         self.ctrl.reset();
@@ -835,18 +840,40 @@ impl Simulator {
     }
 
     /// With the `external` controller: the torque (N·m) held over the next
-    /// control period, replacing the one in the current record. Returns
+    /// control period and every later one until set again (replacing the
+    /// one in the current record), clamped by the actuators' limits. Returns
     /// false (and changes nothing) for any other controller or a non-finite torque.
     pub fn set_external_torque(&mut self, tau: Vector3<f64>) -> bool {
         if !matches!(self.ctrl, AnyController::External(_)) || !tau.iter().all(|v| v.is_finite()) {
             return false;
         }
-        let (tau, hit) = self.cfg.actuator.saturate(&tau);
+        // The controller holds the torque asked for; the actuator's limits
+        // clamp it at every command, as they do a built-in controller's.
         self.ctrl.set_external_torque(tau);
+        let (tau, hit) = self.cfg.actuator.saturate(&tau);
         self.saturated = hit;
         self.rec.tau = tau;
         self.rec.ctrl.tau = tau;
         true
+    }
+
+    /// With a built-in controller: an accommodation (x_f, y_f), m, added to
+    /// the controller's own from the next command on (the torque of the
+    /// current period is already computed), so the PD tracks x_d − x_f −
+    /// `offset` (Eq. 12); it stays until set again, and `reset` clears it.
+    /// Returns false (and changes nothing) for `external` or a non-finite value.
+    pub fn set_accommodation_offset(&mut self, offset: Vector2<f64>) -> bool {
+        if matches!(self.ctrl, AnyController::External(_)) || !offset.iter().all(|v| v.is_finite())
+        {
+            return false;
+        }
+        self.offset = offset;
+        true
+    }
+
+    /// The accommodation from outside now ([`Simulator::set_accommodation_offset`]), m.
+    pub fn accommodation_offset(&self) -> Vector2<f64> {
+        self.offset
     }
 
     /// The desired path.
@@ -872,35 +899,30 @@ impl Simulator {
             .metrics(self.soil.failures(), self.soil.rock_breakouts())
     }
 
-    /// Computes the desired motion, measured force and command at the current
-    /// state, fills the record and updates the metrics.
-    fn observe(&mut self) -> Result<()> {
-        let t = self.time();
-        let step = self.k;
-        let q = self.q();
-        let qd = self.qd();
-        let p = self.path.eval(t);
+    /// The desired motion at the desired point `pos` (m) moving at `vel`
+    /// (m/s) now, into `self.desired`; the same point as the last step's (a
+    /// hold) keeps its IK. Fails if the point is out of reach.
+    pub(crate) fn update_desired(&mut self, pos: &Vector2<f64>, vel: &Vector2<f64>) -> Result<()> {
         let phi = self.path.bucket_angle;
         let unreachable = || Error::Unreachable {
-            t,
-            step,
-            x: p.pos[0],
-            y: p.pos[1],
+            t: self.time(),
+            step: self.k,
+            x: pos[0],
+            y: pos[1],
         };
-        // The same desired point as the last step (a hold): the same IK.
         let tracks = self.ctrl.tracks_desired_angles();
-        let same = self.desired.tip == p.pos
-            && self.desired.tip_vel == p.vel
+        let same = self.desired.tip == *pos
+            && self.desired.tip_vel == *vel
             && (!tracks || !self.desired.q[0].is_nan());
         if !same {
             let sol = self
                 .arm
-                .ik_solve(p.pos[0], p.pos[1], phi, self.phi_sc, self.cfg.elbow)
+                .ik_solve(pos[0], pos[1], phi, self.phi_sc, self.cfg.elbow)
                 .ok_or_else(unreachable)?;
-            let qd_des = sol.rates(p.vel[0], p.vel[1]).ok_or_else(unreachable)?;
+            let qd_des = sol.rates(vel[0], vel[1]).ok_or_else(unreachable)?;
             self.desired = Desired {
-                tip: p.pos,
-                tip_vel: p.vel,
+                tip: *pos,
+                tip_vel: *vel,
                 bucket_angle: phi,
                 bucket_sin_cos: self.phi_sc,
                 q: if tracks {
@@ -912,6 +934,18 @@ impl Simulator {
                 qd: qd_des,
             };
         }
+        Ok(())
+    }
+
+    /// Computes the desired motion, measured force and command at the current
+    /// state, fills the record and updates the metrics.
+    fn observe(&mut self) -> Result<()> {
+        let t = self.time();
+        let step = self.k;
+        let q = self.q();
+        let qd = self.qd();
+        let p = self.path.eval(t);
+        self.update_desired(&p.pos, &p.vel)?;
         // `self.point` holds the plant at the current state.
         let act = &self.cfg.actuator;
         let tau_net = if !self.ideal_actuator && act.has_friction() {
@@ -935,6 +969,7 @@ impl Simulator {
             desired: &self.desired,
             arm: &self.arm,
             elbow: self.cfg.elbow,
+            offset: self.offset,
         };
         // The controller writes its output straight into the record.
         let out = &mut self.rec.ctrl;
@@ -1175,10 +1210,11 @@ crate::snapshot::persist!(Simulator {
     trig_shifts,
     soil,
     ctrl,
+    offset,
 });
 
 /// The first word of a saved state: "excavst" and a layout version.
-const STATE_MAGIC: u64 = u64::from_le_bytes(*b"excavst\x01");
+const STATE_MAGIC: u64 = u64::from_le_bytes(*b"excavst\x02");
 
 impl Simulator {
     /// Everything stepping changes, as words ([`crate::snapshot`]): read

@@ -34,7 +34,7 @@
 
 use super::compliance::ForceFilter;
 use super::pd::{Pd, PdParams};
-use super::{ControlInput, ControlOutput, Controller};
+use super::{ControlInput, ControlOutput, Controller, with_offset};
 use crate::error::Result;
 use crate::lanes::Real;
 use nalgebra::Vector2;
@@ -230,6 +230,19 @@ impl<T: Real> AdaptiveState<T> {
             s2(g, v);
         }
     }
+
+    /// Lane `i`'s state.
+    pub fn lane(&self, i: usize) -> AdaptiveState<f64> {
+        let l2 = |x: &[T; 2]| [x[0].lane(i), x[1].lane(i)];
+        AdaptiveState {
+            e_prev: l2(&self.e_prev),
+            started: self.started.lane(i),
+            int_d: l2(&self.int_d),
+            int_p: l2(&self.int_p),
+            int_v: l2(&self.int_v),
+            gains: self.gains.map(|g| l2(&g)),
+        }
+    }
 }
 
 impl<T: Real> AdaptiveLaw<T> {
@@ -359,6 +372,7 @@ impl Controller for Adaptive {
         let tip = inp.arm.tip(&inp.q);
         let dev = d.tip - tip;
         let xf = self.law.step(&mut self.state, &fhat.into(), &dev.into());
+        let xf = with_offset(xf, &inp.offset.into());
         self.pd.accommodated(inp, Vector2::from(xf), out)?;
         out.fhat = fhat;
         out.beta = Vector2::zeros();

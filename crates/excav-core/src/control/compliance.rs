@@ -20,7 +20,7 @@
 //! satisfy k_arm (β_max dt + α)/τ_f ≲ 0.5 for the loop to be stable at 1 ms).
 
 use super::pd::{Pd, PdParams};
-use super::{ControlInput, ControlOutput, Controller};
+use super::{ControlInput, ControlOutput, Controller, with_offset};
 use crate::error::Result;
 use crate::lanes::Real;
 use nalgebra::Vector2;
@@ -193,7 +193,8 @@ impl Controller for Compliance {
     #[inline]
     fn update(&mut self, inp: &ControlInput<'_>, out: &mut ControlOutput) -> Result<()> {
         let (xf, fhat, beta) = self.accommodate(&inp.force);
-        self.pd.accommodated(inp, xf, out)?;
+        let xf = with_offset(xf.into(), &inp.offset.into());
+        self.pd.accommodated(inp, xf.into(), out)?;
         out.fhat = fhat;
         out.beta = beta;
         Ok(())

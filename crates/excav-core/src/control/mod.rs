@@ -13,6 +13,7 @@ pub mod trajectory;
 
 use crate::arm::{Arm, Elbow, IkSolution, Trig};
 use crate::error::Result;
+use crate::lanes::Real;
 use nalgebra::{Vector2, Vector3};
 
 pub use adaptive::{Adaptive, AdaptiveParams};
@@ -102,6 +103,17 @@ pub struct ControlInput<'a> {
     pub arm: &'a Arm,
     /// IK elbow branch.
     pub elbow: Elbow,
+    /// An accommodation (x_f, y_f) added to the controller's own, m (from
+    /// outside, e.g. a learned compliance; zero: none). See [`with_offset`].
+    pub offset: Vector2<f64>,
+}
+
+/// The accommodation `xf` with the outside `offset` added, per axis where
+/// the offset is nonzero (so a zero offset leaves every bit of `xf`), m.
+#[inline(always)]
+pub fn with_offset<T: Real>(xf: [T; 2], offset: &[T; 2]) -> [T; 2] {
+    let zero = T::splat(0.0);
+    crate::lanes::each(|a| T::select(offset[a].eq(zero), xf[a], xf[a] + offset[a]))
 }
 
 /// What a controller produces at one control step (its command and internals).

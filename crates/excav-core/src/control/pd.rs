@@ -1,6 +1,6 @@
 //! Joint-space PD position control (Eq. 8), gravity compensation optional.
 
-use super::{ControlInput, ControlOutput, Controller};
+use super::{ControlInput, ControlOutput, Controller, with_offset};
 use crate::arm::Trig;
 use crate::arm::{Arm, IkSolution};
 use crate::error::{Error, Result};
@@ -179,9 +179,15 @@ impl Pd {
 impl Controller for Pd {
     #[inline]
     fn update(&mut self, inp: &ControlInput<'_>, out: &mut ControlOutput) -> Result<()> {
+        if inp.offset != Vector2::zeros() {
+            // An accommodation from outside: the PD tracks x_d − offset (Eq. 12).
+            let xf = with_offset([0.0; 2], &inp.offset.into());
+            return self.accommodated(inp, xf.into(), out);
+        }
         let d = inp.desired;
         self.track(inp, &d.ik, &d.qd, out);
         out.tip_cmd = d.tip;
+        out.accommodation = Vector2::zeros();
         Ok(())
     }
 
