@@ -560,6 +560,52 @@ impl<const W: usize> Batch<W> {
         r
     }
 
+    /// The current step of the lanes `running` (a bit a lane) into lanes
+    /// `first..first + W` of `views`: the values of [`Batch::record`] that
+    /// the views show, written straight from the lanes (a fleet writes them
+    /// after every call, so a call of one step pays for them every step: the
+    /// common case of every lane running is written without a test a lane).
+    #[inline(always)]
+    pub fn write_views(&self, first: usize, running: u32, views: &crate::fleet::Views) {
+        if running == (1u32 << W) - 1 {
+            self.put_views::<true>(first, running, views);
+        } else {
+            self.put_views::<false>(first, running, views);
+        }
+    }
+
+    /// [`Batch::write_views`]; `ALL`: every lane runs.
+    #[inline(always)]
+    fn put_views<const ALL: bool>(&self, first: usize, running: u32, views: &crate::fleet::Views) {
+        use std::sync::atomic::Ordering::Relaxed;
+        let n = views.n;
+        let put = |col: &crate::fleet::F64s, k: usize, v: &Lanes<W>| {
+            col.put_lanes::<W, ALL>(k * n + first, &v.0, running)
+        };
+        for k in 0..3 {
+            put(&views.q, k, &self.x[k]);
+            put(&views.qd, k, &self.x[3 + k]);
+            put(&views.tau, k, &self.cmd[k]);
+        }
+        for k in 0..2 {
+            put(&views.tip, k, &self.point.tip[k]);
+            put(&views.tip_des, k, &self.r_tip_des[k]);
+            put(&views.tip_cmd, k, &self.r_tip_cmd[k]);
+            put(&views.force, k, &self.r_force[k]);
+            put(&views.force_sensor, k, &self.r_force[k]);
+            put(&views.setpoint, k, &self.soil.env[k]);
+            put(&views.accommodation, k, &self.r_xf[k]);
+        }
+        put(&views.t, 0, &(self.k * self.dt));
+        put(&views.depth_err, 0, &self.r_depth_err);
+        for j in (0..W).filter(|&j| ALL || running & (1 << j) != 0) {
+            let i = first + j;
+            views.step[i].store(self.k.0[j] as u64, Relaxed);
+            views.in_soil[i].store(u8::from(self.soil.in_soil.0[j] > 0.0), Relaxed);
+            views.failures[i].store(self.failures.0[j] as u32, Relaxed);
+        }
+    }
+
     /// Records the first failure of each lane in `fail` (busy lanes only).
     #[inline(always)]
     fn fail(&mut self, fail: <Lanes<W> as Real>::Mask, e: impl Fn(usize) -> Error) {

@@ -43,8 +43,33 @@ impl F64s {
     fn new(n: usize) -> Self {
         F64s((0..n).map(|_| AtomicU64::new(0)).collect())
     }
+    /// Sets values `at..at + W` to `v` (a batch's lanes) where `running`
+    /// has lane j's bit; `ALL`: every lane runs (and all W exist). Lanes
+    /// past the end of the column are idle.
+    #[inline(always)]
+    pub(crate) fn put_lanes<const W: usize, const ALL: bool>(
+        &self,
+        at: usize,
+        v: &[f64; W],
+        running: u32,
+    ) {
+        if ALL {
+            let dst: &[AtomicU64; W] = self.0[at..at + W].try_into().expect("W lanes");
+            for j in 0..W {
+                dst[j].store(v[j].to_bits(), Ordering::Relaxed);
+            }
+        } else {
+            let dst = &self.0[at..(at + W).min(self.0.len())];
+            for (j, d) in dst.iter().enumerate() {
+                if running & (1 << j) != 0 {
+                    d.store(v[j].to_bits(), Ordering::Relaxed);
+                }
+            }
+        }
+    }
+    /// Sets value `i`.
     #[inline]
-    fn set(&self, i: usize, v: f64) {
+    pub(crate) fn set(&self, i: usize, v: f64) {
         self.0[i].store(v.to_bits(), Ordering::Relaxed);
     }
     /// Value `i`.
@@ -120,7 +145,8 @@ impl Views {
         }
     }
 
-    /// Lane `i`'s step from its record.
+    /// Lane `i`'s step from its record (a lane in a batch writes its own,
+    /// the same values: [`Batch::write_views`]).
     fn write(&self, i: usize, r: &StepRecord) {
         let n = self.n;
         let v2 = |c: &F64s, v: &Vector2<f64>| (0..2).for_each(|k| c.set(k * n + i, v[k]));
@@ -187,7 +213,8 @@ enum Mode {
 struct Slot {
     /// The fleet's index of the lane.
     lane: usize,
-    sim: Simulator,
+    /// Boxed: the slots stay small and hot, the simulators cold.
+    sim: Box<Simulator>,
     failure: Option<Error>,
     mode: Mode,
 }
@@ -309,7 +336,7 @@ impl Group {
     /// runs there) and its failure.
     fn current(&self, j: usize) -> (Simulator, Option<Error>) {
         let s = &self.slots[j];
-        let mut sim = s.sim.clone();
+        let mut sim = (*s.sim).clone();
         if s.mode == Mode::Lane
             && let Some(b) = &self.batch
         {
@@ -329,6 +356,9 @@ impl Group {
 
     /// Gives the running lanes this call's inputs.
     fn apply(&mut self, inputs: Given<'_>, n: usize) {
+        if inputs.tau.is_none() && inputs.accommodation.is_none() {
+            return;
+        }
         for (j, s) in self.slots.iter_mut().enumerate() {
             let i = s.lane;
             let tau = inputs
@@ -397,11 +427,14 @@ impl Group {
             }
         }
         if let Some(b) = &self.batch {
+            // A group's lanes are consecutive: slot j is lane first + j.
+            let first = self.slots[0].lane;
             with_batch!(b, b => {
-                for (j, s) in self.slots.iter().enumerate() {
-                    if s.mode == Mode::Lane {
-                        views.write(s.lane, &b.record(j));
-                    }
+                let running = self.slots.iter().enumerate().fold(0, |m, (j, s)| {
+                    m | u32::from(s.mode == Mode::Lane) << j
+                });
+                if running != 0 {
+                    b.write_views(first, running, views);
                 }
             });
         }
@@ -437,6 +470,9 @@ struct Call {
     tau: bool,
     accommodation: bool,
     shutdown: bool,
+    /// Workers asleep on [`Shared::wake`] (a call wakes them only if any:
+    /// a wake is a system call).
+    sleepers: usize,
 }
 
 /// What the fleet's threads share.
@@ -451,13 +487,19 @@ struct Shared {
     wake: Condvar,
     /// The call's generation, readable without the lock (workers spin on it).
     generation: AtomicU64,
-    /// The next group to claim: the generation in the high 32 bits, the
-    /// group in the low.
-    next: AtomicU64,
+    /// Thread t's share of the groups is `shares[t]..shares[t + 1]` (the
+    /// same every call, so a lane's memory stays in one core's cache).
+    shares: Vec<usize>,
+    /// The next group of each share to claim: the generation in the high
+    /// 32 bits, the group in the low. A thread takes its own share first,
+    /// then what is left of the others'.
+    next: Vec<AtomicU64>,
     /// Groups of the current call not yet stepped.
     left: AtomicUsize,
     /// Whether a group's step panicked (a bug; the fleet is then unusable).
     panicked: AtomicBool,
+    /// Groups a thread claims at once.
+    block: usize,
 }
 
 /// How long an idle worker spins for the next call before it sleeps: a
@@ -471,41 +513,50 @@ impl Shared {
         self.groups[g].lock().unwrap_or_else(|p| p.into_inner())
     }
 
-    /// Steps the groups of call `c` this thread claims.
-    fn work(&self, c: &Call) {
-        let g_count = self.groups.len() as u64;
+    /// Steps the groups of call `c` this thread claims, a block of
+    /// neighbours at a time (the lanes' columns are shared: threads writing
+    /// interleaved groups would fight over the same cache lines).
+    fn work(&self, c: &Call, me: usize) {
+        let block = self.block as u64;
         let inputs = Given {
             tau: c.tau.then_some(&self.tau),
             accommodation: c.accommodation.then_some(&self.accommodation),
         };
         let tag = c.generation << 32;
-        loop {
-            let v = self.next.load(Ordering::Acquire);
-            if v & !0xffff_ffff != tag || (v & 0xffff_ffff) >= g_count {
-                return;
+        let shares = self.next.len();
+        for t in (0..shares).map(|d| (me + d) % shares) {
+            let (next, end_of_share) = (&self.next[t], self.shares[t + 1] as u64);
+            loop {
+                let v = next.load(Ordering::Acquire);
+                if v & !0xffff_ffff != tag || (v & 0xffff_ffff) >= end_of_share {
+                    break;
+                }
+                let first = v & 0xffff_ffff;
+                let end = (first + block).min(end_of_share);
+                if next
+                    .compare_exchange(v, tag | end, Ordering::AcqRel, Ordering::Relaxed)
+                    .is_err()
+                {
+                    continue;
+                }
+                for g in first as usize..end as usize {
+                    // A panic must not leave the call waiting for this group:
+                    // it is reported by the caller, after every group is counted.
+                    let stepped = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                        self.lock(g).step(self.isa, c.k, inputs, &self.views)
+                    }));
+                    if stepped.is_err() {
+                        self.panicked.store(true, Ordering::Release);
+                    }
+                }
+                self.left
+                    .fetch_sub((end - first) as usize, Ordering::AcqRel);
             }
-            if self
-                .next
-                .compare_exchange(v, v + 1, Ordering::AcqRel, Ordering::Relaxed)
-                .is_err()
-            {
-                continue;
-            }
-            let g = (v & 0xffff_ffff) as usize;
-            // A panic must not leave the call waiting for this group: it is
-            // reported by the caller, after every group has been counted.
-            let stepped = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                self.lock(g).step(self.isa, c.k, inputs, &self.views)
-            }));
-            if stepped.is_err() {
-                self.panicked.store(true, Ordering::Release);
-            }
-            self.left.fetch_sub(1, Ordering::AcqRel);
         }
     }
 
     /// A worker thread: waits for a call, steps what it claims, again.
-    fn worker(&self) {
+    fn worker(&self, me: usize) {
         let mut seen = 0;
         loop {
             let start = std::time::Instant::now();
@@ -515,7 +566,9 @@ impl Shared {
             let c = {
                 let mut call = self.call.lock().unwrap_or_else(|p| p.into_inner());
                 while call.generation == seen && !call.shutdown {
+                    call.sleepers += 1;
                     call = self.wake.wait(call).unwrap_or_else(|p| p.into_inner());
+                    call.sleepers -= 1;
                 }
                 *call
             };
@@ -523,7 +576,7 @@ impl Shared {
                 return;
             }
             seen = c.generation;
-            self.work(&c);
+            self.work(&c, me);
         }
     }
 }
@@ -564,7 +617,7 @@ impl Fleet {
                 .take(per_group)
                 .map(|(lane, sim)| Slot {
                     lane,
-                    sim,
+                    sim: Box::new(sim),
                     failure: None,
                     mode: Mode::Parked,
                 })
@@ -593,6 +646,7 @@ impl Fleet {
             groups.push(Mutex::new(g));
         }
         let threads = threads.clamp(1, groups.len());
+        let groups_len = groups.len();
         let shared = Arc::new(Shared {
             isa,
             groups,
@@ -602,16 +656,19 @@ impl Fleet {
             call: Mutex::new(Call::default()),
             wake: Condvar::new(),
             generation: AtomicU64::new(0),
-            next: AtomicU64::new(0),
+            shares: (0..=threads).map(|t| t * groups_len / threads).collect(),
+            next: (0..threads).map(|_| AtomicU64::new(0)).collect(),
             left: AtomicUsize::new(0),
             panicked: AtomicBool::new(false),
+            // Eight blocks a share: neighbours together, and some to steal.
+            block: groups_len.div_ceil(8 * threads).max(1),
         });
         let workers = (1..threads)
-            .map(|_| {
+            .map(|t| {
                 let s = Arc::clone(&shared);
                 std::thread::Builder::new()
                     .name("excav-fleet".into())
-                    .spawn(move || s.worker())
+                    .spawn(move || s.worker(t))
                     .map_err(|e| Error::Io {
                         path: "threads".into(),
                         message: format!("cannot start a fleet thread: {e}"),
@@ -662,8 +719,8 @@ impl Fleet {
     }
 
     /// A handle that keeps the views alive (for arrays over them).
-    pub fn views_owner(&self) -> Arc<impl Sized + Send + Sync> {
-        Arc::clone(&self.shared)
+    pub fn views_owner(&self) -> Arc<dyn std::any::Any + Send + Sync> {
+        self.shared.clone()
     }
 
     /// `k` control periods of every running lane (a lane that ends stops
@@ -737,12 +794,16 @@ impl Fleet {
             call.tau = tau;
             call.accommodation = accommodation;
             s.left.store(s.groups.len(), Ordering::Release);
-            s.next.store(call.generation << 32, Ordering::Release);
+            for (next, first) in s.next.iter().zip(&s.shares) {
+                next.store(call.generation << 32 | *first as u64, Ordering::Release);
+            }
             s.generation.store(call.generation, Ordering::Release);
             *call
         };
-        s.wake.notify_all();
-        s.work(&c);
+        if c.sleepers > 0 {
+            s.wake.notify_all();
+        }
+        s.work(&c, 0);
         let start = std::time::Instant::now();
         while s.left.load(Ordering::Acquire) > 0 {
             if start.elapsed() < SPIN {
@@ -764,7 +825,7 @@ impl Fleet {
     pub fn set_state(&self, i: usize, sim: Simulator, failure: Option<Error>) {
         let (g, j) = self.place[i];
         let mut g = self.shared.lock(g);
-        g.slots[j].sim = sim;
+        *g.slots[j].sim = sim;
         g.slots[j].failure = failure;
         g.place(j, &self.shared.views);
     }

@@ -130,7 +130,7 @@ impl Vary {
             Some(rest) => (true, rest.trim()),
             None => (false, dist),
         };
-        let d = Self::parse_dist(body).map_err(|why| bad_dist(dist, &why))?;
+        let d = Self::parse_dist(body).map_err(|why| bad_dist(&format!("{key}={dist}"), &why))?;
         Ok(Vary {
             key: key.to_owned(),
             dist: d,
@@ -267,6 +267,18 @@ pub fn default_vary() -> Vec<Vary> {
     .collect()
 }
 
+/// Checks varied keys against the scenario `base`: each key once, and each
+/// distribution fits its key ([`Vary::check_against`]).
+pub fn check_vary(vary: &[Vary], base: &Scenario) -> Result<()> {
+    for (i, v) in vary.iter().enumerate() {
+        if vary[..i].iter().any(|w| w.key == v.key) {
+            return Err(Error::invalid("--vary", &v.key, "each key at most once"));
+        }
+        v.check_against(base)?;
+    }
+    Ok(())
+}
+
 /// A whole sweep: base scenario, controllers, varied keys, sample count, seed, range.
 #[derive(Debug, Clone)]
 pub struct SweepSpec {
@@ -329,12 +341,7 @@ impl SweepSpec {
                 "one or more of pd, compliance, adaptive",
             ));
         }
-        for (i, v) in self.vary.iter().enumerate() {
-            if self.vary[..i].iter().any(|w| w.key == v.key) {
-                return Err(Error::invalid("--vary", &v.key, "each key at most once"));
-            }
-            v.check_against(&self.base)?;
-        }
+        check_vary(&self.vary, &self.base)?;
         for &c in &self.controllers {
             if c == ControllerKind::External {
                 return Err(Error::invalid(

@@ -9,11 +9,13 @@
 //! - [`scenario`]: `Scenario` (keys, text format, built-ins).
 //! - [`sim`]: `simulate` → `Run` (columns, metrics, CSV/MCAP), `Simulator` (stepping).
 //! - [`sweep`]: Monte Carlo sweeps, local or by shards, → `SweepResult`.
+//! - [`batch`]: `Batch`, n digs stepped together, with live numpy views.
 //! - [`arm`]: `Arm` (kinematics, M, C, G).
 //! - [`column`]: `Column`, zero-copy float columns (`__array_interface__`).
 //! - [`errors`]: `ExcavError`, `ParameterError`, `SimulationError`.
 
 pub mod arm;
+pub mod batch;
 pub mod column;
 pub mod convert;
 pub mod errors;
@@ -30,6 +32,8 @@ mod _excav {
 
     #[pymodule_export]
     use crate::arm::PyArm;
+    #[pymodule_export]
+    use crate::batch::{BatchView, PyBatch};
     #[pymodule_export]
     use crate::column::{Column, ColumnIter};
     #[pymodule_export]

@@ -553,10 +553,10 @@ pub struct PySimulator {
 
 /// What stepping changes.
 #[derive(Clone)]
-struct Live {
-    sim: Simulator,
+pub(crate) struct Live {
+    pub(crate) sim: Simulator,
     /// The error that ended the run, repeated by every later step.
-    failure: Option<Error>,
+    pub(crate) failure: Option<Error>,
 }
 
 impl PySimulator {
@@ -603,14 +603,19 @@ impl PySimulator {
 
     /// Advances `n` control periods (stopping at the end of the run) and
     /// returns the new `state`. With the "external" controller, `tau` (3
-    /// torques, N·m) is held over these periods. Raises SimulationError if
-    /// the run fails (and again on every later step).
-    #[pyo3(signature = (n = None, *, tau = None))]
+    /// torques, N·m) is held over these periods (and after, until given
+    /// again). With a built-in controller, `accommodation` (x_f, y_f, m) is
+    /// added to the controller's own from the next command on (the torque
+    /// of the current period is already computed) and stays until given
+    /// again. Raises SimulationError if the run fails (and again on every
+    /// later step).
+    #[pyo3(signature = (n = None, *, tau = None, accommodation = None))]
     fn step<'py>(
         &self,
         py: Python<'py>,
         n: Option<&Bound<'_, PyAny>>,
         tau: Option<&Bound<'_, PyAny>>,
+        accommodation: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<PyStepState> {
         let mut live = self.live()?;
         if let Some(e) = &live.failure {
@@ -633,6 +638,18 @@ impl PySimulator {
                 ));
             }
             live.sim.set_external_torque(tau);
+        }
+        if let Some(acc) = accommodation {
+            let acc = fixed::<2>(acc, "accommodation")?;
+            if live.sim.controller_mut().kind() == ControllerKind::External {
+                return Err(param_err(
+                    py,
+                    Some("accommodation"),
+                    "accommodation: an accommodation is added to a built-in controller's \
+                     (pd, compliance, adaptive), not to controller=\"external\"",
+                ));
+            }
+            live.sim.set_accommodation_offset(acc);
         }
         let mut left = n;
         while left > 0 && !live.sim.is_finished() {
@@ -828,8 +845,8 @@ impl PySimulator {
 /// it to `Simulator.set_state` to go back to it.
 #[pyclass(name = "SimulatorState", module = "excav._excav", frozen)]
 pub struct PySimulatorState {
-    live: Live,
-    scenario: Scenario,
+    pub(crate) live: Live,
+    pub(crate) scenario: Scenario,
 }
 
 #[pymethods]

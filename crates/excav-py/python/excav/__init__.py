@@ -15,6 +15,8 @@ Damaren (J. Aerospace Eng. 21(1), 2008). SI units and radians throughout.
   (zero-copy, ``numpy.asarray(run["tip_y"])``), metrics, ``write_csv``, ``write_mcap``.
 - ``Simulator``: step a dig, or drive it with your own torques (``controller="external"``);
   ``get_state()`` / ``set_state()`` and ``copy.copy`` go back to or branch from any step.
+- ``Batch(scenario, n, ...)``: n digs stepped together (lockstep lanes, every
+  core), the lanes' state as live numpy arrays; your torques or accommodation.
 - ``sweep(...)`` → ``SweepResult``: Monte Carlo over soils, locally or on any
   ``concurrent.futures`` executor, with ``Uniform``, ``Normal``, ``LogNormal``,
   ``Choice``, ``Const`` and ``Scale``.
@@ -45,6 +47,7 @@ from ._excav import (
     COLUMNS,
     METRICS,
     Arm,
+    Batch,
     Column,
     ExcavError,
     ParameterError,
@@ -69,6 +72,7 @@ __all__ = [
     "COLUMNS",
     "METRICS",
     "Arm",
+    "Batch",
     "Choice",
     "Column",
     "Const",
