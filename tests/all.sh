@@ -29,7 +29,7 @@ if [ ! -x "$venv/bin/python" ]; then
 fi
 "$venv/bin/python" -m pip install --quiet --upgrade pip
 "$venv/bin/python" -m pip install --quiet "maturin>=1.9.4,<2" pytest mcap jsonschema \
-  numpy matplotlib "dask[distributed]" pandas ray pin mypy
+  numpy matplotlib "dask[distributed]" pandas ray pin mypy gymnasium
 rm -rf "$root/target/wheels"
 "$venv/bin/maturin" build --release --quiet -m crates/excav-py/Cargo.toml -o "$root/target/wheels"
 "$venv/bin/python" -m pip install --quiet --force-reinstall --no-deps "$root"/target/wheels/excav-*.whl

@@ -99,15 +99,22 @@ fn same_view(views: &Views, i: usize, r: &StepRecord) -> bool {
 
 /// Steps a fleet and the scalar simulators side by side, `k` periods a call.
 fn check(kind: ControllerKind, width: usize, threads: usize, k: u64) {
-    let scs = scenarios(7, 3 + width as u64, kind);
+    // With threads, enough lanes that every thread gets its share.
+    let n = if threads > 1 {
+        8 * width.max(8) * threads + 3
+    } else {
+        7
+    };
+    let scs = scenarios(n, 3 + width as u64, kind);
     let mut sims: Vec<Simulator> = scs.iter().map(|s| s.build().unwrap()).collect();
     let mut ends: Vec<Option<Error>> = vec![None; sims.len()];
     let q0: Vec<Vector3<f64>> = sims.iter().map(|s| s.q()).collect();
     let fleet = Fleet::new(sims.clone(), width, Isa::detect(), threads).unwrap();
+    assert_eq!(fleet.threads(), threads);
     if width > 1 {
         assert_eq!(
             fleet.batched(),
-            6,
+            n - 1,
             "every lane but the noisy sensor's in a batch"
         );
     }
@@ -141,6 +148,7 @@ fn check(kind: ControllerKind, width: usize, threads: usize, k: u64) {
             tau: tau.as_deref(),
             accommodation: acc.as_deref(),
         };
+        let t_before: Vec<f64> = (0..sims.len()).map(|i| fleet.views().t.get(i)).collect();
         assert!(fleet.step(k, &given, || false).unwrap());
         for (i, sim) in sims.iter().enumerate() {
             let status = fleet.views().status(i);
@@ -148,6 +156,8 @@ fn check(kind: ControllerKind, width: usize, threads: usize, k: u64) {
                 Some(e) => {
                     assert_eq!(status, Status::Failed, "lane {i} call {call}");
                     assert_eq!(fleet.failure(i).as_ref(), Some(e), "lane {i}");
+                    // Its views keep the end of the last call it completed.
+                    assert_eq!(fleet.views().t.get(i), t_before[i], "lane {i}");
                 }
                 None => {
                     let want = if sim.is_finished() {

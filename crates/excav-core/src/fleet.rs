@@ -273,6 +273,8 @@ impl<const V: usize> LaneKernel for StepLanes<'_, V> {
                     b.unload(i, &mut s.sim);
                     match b.take_error(i) {
                         Some(e) => {
+                            // Its views keep the end of the last call it completed
+                            // (as on the scalar path: every number there is real).
                             s.failure = Some(e);
                             self.views.set_status(s.lane, Status::Failed);
                         }
@@ -502,6 +504,9 @@ struct Shared {
     block: usize,
 }
 
+/// The fewest groups a thread of a fleet steps (32 lanes at AVX2).
+const MIN_SHARE: usize = 8;
+
 /// How long an idle worker spins for the next call before it sleeps: a
 /// policy stepping one control period a call comes back well within it.
 const SPIN: std::time::Duration = std::time::Duration::from_micros(200);
@@ -645,7 +650,9 @@ impl Fleet {
             }
             groups.push(Mutex::new(g));
         }
-        let threads = threads.clamp(1, groups.len());
+        // A thread steps at least MIN_SHARE groups: a worker woken for less
+        // costs more than it saves.
+        let threads = threads.clamp(1, groups.len().div_ceil(MIN_SHARE).max(1));
         let groups_len = groups.len();
         let shared = Arc::new(Shared {
             isa,

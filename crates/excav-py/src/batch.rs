@@ -484,7 +484,9 @@ impl PyBatch {
     /// `excav.sweep` (lane i is sweep sample i of `seed`), or `{key: array}`
     /// of n values per key (lane i gets value i); the two can be mixed.
     /// `controller` as for `Simulator`; `lanes` ("auto", or 1, 2, 4, 8,
-    /// 16) as for `sweep`; `threads` (default: every core).
+    /// 16) as for `sweep`; `threads` (default: every core; at most one per
+    /// 8 lane groups, 32 lanes at AVX2 width, as a thread woken for fewer
+    /// costs more than it saves: `batch.threads` tells).
     #[new]
     #[pyo3(signature = (scenario, n, *, vary = None, seed = None, controller = None, lanes = None, threads = None))]
     #[allow(clippy::too_many_arguments)]
@@ -872,7 +874,7 @@ impl PyBatch {
         }
     }
 
-    /// Threads stepping the lanes.
+    /// Threads stepping the lanes (the caller's and the batch's own).
     #[getter]
     fn threads(&self) -> PyResult<usize> {
         Ok(self.inner()?.fleet.threads())

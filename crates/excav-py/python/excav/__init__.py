@@ -17,6 +17,8 @@ Damaren (J. Aerospace Eng. 21(1), 2008). SI units and radians throughout.
   ``get_state()`` / ``set_state()`` and ``copy.copy`` go back to or branch from any step.
 - ``Batch(scenario, n, ...)``: n digs stepped together (lockstep lanes, every
   core), the lanes' state as live numpy arrays; your torques or accommodation.
+- ``excav.gym`` (the ``excav[gym]`` extra, imported on its own): the Gymnasium
+  environment ``excav/Dig-v0`` and its native vector env on a ``Batch``.
 - ``sweep(...)`` → ``SweepResult``: Monte Carlo over soils, locally or on any
   ``concurrent.futures`` executor, with ``Uniform``, ``Normal``, ``LogNormal``,
   ``Choice``, ``Const`` and ``Scale``.
