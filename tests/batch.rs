@@ -19,13 +19,7 @@ fn scenarios(n: usize, seed: u64, kind: ControllerKind) -> Vec<Scenario> {
     let mut rng = SplitMix64(seed);
     (0..n)
         .map(|i| {
-            let mut sc = Scenario::builtin(if i % 3 == 1 {
-                "paper-fixed"
-            } else {
-                "paper-moving"
-            })
-            .unwrap();
-            sc.controller = kind;
+            let mut sc = common::trench(i, kind);
             let scale = |v: &mut f64, rng: &mut SplitMix64| *v *= rng.range(0.7, 1.3);
             for v in sc
                 .soil

@@ -21,13 +21,7 @@ fn scenarios(n: usize, seed: u64, kind: ControllerKind) -> Vec<Scenario> {
     let mut rng = SplitMix64(seed);
     (0..n)
         .map(|i| {
-            let mut sc = Scenario::builtin(if i % 3 == 1 {
-                "paper-fixed"
-            } else {
-                "paper-moving"
-            })
-            .unwrap();
-            sc.controller = kind;
+            let mut sc = common::trench(i, kind);
             for v in sc.soil.k.iter_mut().chain(&mut sc.soil.b) {
                 *v *= rng.range(0.7, 1.3);
             }

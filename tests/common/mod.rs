@@ -76,3 +76,16 @@ pub fn stability_poly_abs(re: f64, im: f64) -> f64 {
     }
     sum_re.hypot(sum_im)
 }
+
+/// Sample `i` of a family of trench digs under `kind`: paper-fixed for every
+/// third (i % 3 == 1), paper-moving otherwise.
+pub fn trench(i: usize, kind: excav::ControllerKind) -> excav::Scenario {
+    let name = if i % 3 == 1 {
+        "paper-fixed"
+    } else {
+        "paper-moving"
+    };
+    let mut sc = excav::Scenario::builtin(name).expect("a built-in");
+    sc.controller = kind;
+    sc
+}

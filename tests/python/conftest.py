@@ -85,3 +85,22 @@ def sigint_default() -> Iterator[None]:
         yield
     finally:
         signal.signal(signal.SIGINT, old)
+
+
+@pytest.fixture
+def sigint_soon(sigint_default):
+    """Sends this process SIGINT from another thread in 0.3 s (Python's own
+    handler installed); the returned dict gets the monotonic time it was
+    sent under "t"."""
+    import time
+
+    fired: dict = {}
+
+    def interrupt():
+        time.sleep(0.3)
+        fired["t"] = time.monotonic()
+        os.kill(os.getpid(), signal.SIGINT)
+
+    threading.Thread(target=interrupt, daemon=True).start()
+    return fired
+

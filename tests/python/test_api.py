@@ -14,9 +14,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import gc
 import math
-import os
 import pickle
-import signal
 import subprocess
 import sys
 import threading
@@ -699,33 +697,17 @@ def test_two_python_threads_sweep_in_parallel(short):
     assert a0 < b1 and b0 < a1, "the two sweeps did not overlap"
 
 
-def _sigint_soon() -> dict:
-    """Sends this process SIGINT from another thread in 0.3 s; the returned
-    dict gets the monotonic time it was sent under "t"."""
-    if threading.current_thread() is not threading.main_thread():
-        pytest.skip("signals reach the main thread only")
-    fired = {}
-
-    def interrupt():
-        time.sleep(0.3)
-        fired["t"] = time.monotonic()
-        os.kill(os.getpid(), signal.SIGINT)
-
-    threading.Thread(target=interrupt, daemon=True).start()
-    return fired
-
-
-def test_ctrl_c_interrupts_a_long_sweep_within_a_second(short, sigint_default):
-    fired = _sigint_soon()
+def test_ctrl_c_interrupts_a_long_sweep_within_a_second(short, sigint_soon):
+    fired = sigint_soon
     with pytest.raises(KeyboardInterrupt):
         excav.sweep(short, samples=1_000_000, seed=1, threads=2)
     late = time.monotonic() - fired["t"]
     assert late < 1.5, f"KeyboardInterrupt came {late:.2f} s after SIGINT"
 
 
-def test_ctrl_c_interrupts_long_stepping(short, sigint_default):
+def test_ctrl_c_interrupts_long_stepping(short, sigint_soon):
     sim = excav.Simulator(short.with_({"path.duration": 1e5}), controller="pd")
-    fired = _sigint_soon()
+    fired = sigint_soon
     with pytest.raises(KeyboardInterrupt):
         sim.step(10**9)
     assert time.monotonic() - fired["t"] < 1.5

@@ -324,23 +324,11 @@ def test_bad_input_names_the_argument():
     assert np.all(pd.step_index == 2)
 
 
-def test_ctrl_c_interrupts_a_long_batch_step(sigint_default):
-    import os
-    import signal
-    import threading
-
+def test_ctrl_c_interrupts_a_long_batch_step(sigint_soon):
     b = excav.Batch(_short().with_({"path.duration": 1e5}), 64, threads=2)
-    fired = {}
-
-    def interrupt():
-        time.sleep(0.3)
-        fired["t"] = time.monotonic()
-        os.kill(os.getpid(), signal.SIGINT)
-
-    threading.Thread(target=interrupt, daemon=True).start()
     with pytest.raises(KeyboardInterrupt):
         b.step(10**9)
-    assert time.monotonic() - fired["t"] < 1.0
+    assert time.monotonic() - sigint_soon["t"] < 1.0
     steps = b.step_index.copy()
     assert np.all(steps == steps[0]) and 0 < steps[0] < b.n_steps[0]
     b.step(3)  # a whole step: it goes on
