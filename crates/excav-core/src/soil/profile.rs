@@ -223,7 +223,13 @@ pub const GRID_DX: f64 = 1e-3;
 impl Terrain {
     /// A terrain over [x_lo, x_hi] from `points` (x, y pairs; empty: flat at `ground_y`).
     pub fn new(ground_y: f64, points: &[f64], carve: bool, x_lo: f64, x_hi: f64) -> Self {
-        let n = (((x_hi - x_lo) / GRID_DX).ceil() as usize + 1).max(2);
+        // A flat surface that is never carved is read as `flat` alone: its
+        // grids are not kept (they would be most of a simulator's memory).
+        let n = if points.is_empty() && !carve {
+            2
+        } else {
+            (((x_hi - x_lo) / GRID_DX).ceil() as usize + 1).max(2)
+        };
         let pts: Vec<(f64, f64)> = points.chunks_exact(2).map(|c| (c[0], c[1])).collect();
         // The grid's x increase, so the segment searched for only moves on:
         // linear in grid points + surface points, however long the surface.
@@ -278,7 +284,8 @@ impl Terrain {
         }
     }
 
-    /// The carved surface grid (for drawing it).
+    /// The carved surface grid (for drawing it; a flat terrain that does
+    /// not carve keeps only two points of it).
     pub fn carved(&self) -> &Grid {
         &self.carved
     }
