@@ -792,14 +792,7 @@ impl<const W: usize> Batch<W> {
         let (tau, q_cmd, tip_cmd) = if self.kind == ControllerKind::External {
             // The held torque; θ_c is the desired angles (as recorded by
             // the scalar loop), the command point the desired one.
-            let mut q_cmd = [c(0.0); 3];
-            for i in 0..W {
-                let a = sol.lane(i).angles();
-                for k in 0..3 {
-                    q_cmd[k].set_lane(i, a[k]);
-                }
-            }
-            (self.ext, q_cmd, pos)
+            (self.ext, sol.lane_angles(), pos)
         } else {
             let (q_cmd, e, tip_cmd) = self.command(&sol, &pos, &xf, &q, &trig, t, step);
             (

@@ -361,35 +361,31 @@ impl Group {
         if inputs.tau.is_none() && inputs.accommodation.is_none() {
             return;
         }
-        for (j, s) in self.slots.iter_mut().enumerate() {
-            let i = s.lane;
-            let tau = inputs
+        let tau = |i: usize| {
+            inputs
                 .tau
-                .map(|t| Vector3::new(t.get(i), t.get(n + i), t.get(2 * n + i)));
-            let off = inputs
-                .accommodation
-                .map(|a| Vector2::new(a.get(i), a.get(n + i)));
-            match s.mode {
-                Mode::Parked => {}
-                Mode::Scalar => {
-                    if let Some(tau) = tau {
-                        s.sim.set_external_torque(tau);
+                .map(|t| [t.get(i), t.get(n + i), t.get(2 * n + i)])
+        };
+        let off = |i: usize| inputs.accommodation.map(|a| [a.get(i), a.get(n + i)]);
+        let slots = &mut self.slots;
+        if let Some(b) = &mut self.batch {
+            with_batch!(b, b => {
+                for (j, s) in slots.iter().enumerate().filter(|(_, s)| s.mode == Mode::Lane) {
+                    if let Some(tau) = tau(s.lane) {
+                        b.set_torque(j, tau);
                     }
-                    if let Some(off) = off {
-                        s.sim.set_accommodation_offset(off);
+                    if let Some(off) = off(s.lane) {
+                        b.set_offset(j, off);
                     }
                 }
-                Mode::Lane => {
-                    let b = self.batch.as_mut().expect("a lane has a batch");
-                    with_batch!(b, b => {
-                        if let Some(tau) = tau {
-                            b.set_torque(j, tau.into());
-                        }
-                        if let Some(off) = off {
-                            b.set_offset(j, off.into());
-                        }
-                    });
-                }
+            });
+        }
+        for s in slots.iter_mut().filter(|s| s.mode == Mode::Scalar) {
+            if let Some(tau) = tau(s.lane) {
+                s.sim.set_external_torque(tau.into());
+            }
+            if let Some(off) = off(s.lane) {
+                s.sim.set_accommodation_offset(off.into());
             }
         }
     }

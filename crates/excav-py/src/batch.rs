@@ -11,7 +11,7 @@ use crate::convert::{floats, integer, short_repr, type_name};
 use crate::errors::{nopanic, param_err, to_py};
 use crate::scenario::{PyScenario, scenario_arg};
 use crate::sim::{Live, PySimulatorState, apply_controller};
-use excav_core::fleet::{Fleet, Inputs, Status};
+use excav_core::fleet::{Fleet, Inputs, Status, Views};
 use excav_core::sweep::{Lanes, SweepSpec, Vary, check_vary};
 use excav_core::{ControllerKind, Error, Metrics, Scenario, Simulator};
 use pyo3::prelude::*;
@@ -35,24 +35,32 @@ const U4: &str = if cfg!(target_endian = "little") {
     ">u4"
 };
 
-/// The arrays of a batch: name, columns (1: shape (n,)), type string.
-const VIEWS: [(&str, usize, &str); 16] = [
-    ("t", 1, F8),
-    ("step", 1, U8),
-    ("q", 3, F8),
-    ("qd", 3, F8),
-    ("tau", 3, F8),
-    ("tip", 2, F8),
-    ("tip_des", 2, F8),
-    ("tip_cmd", 2, F8),
-    ("force", 2, F8),
-    ("force_sensor", 2, F8),
-    ("setpoint", 2, F8),
-    ("accommodation", 2, F8),
-    ("depth_err", 1, F8),
-    ("in_soil", 1, "|b1"),
-    ("failures", 1, U4),
-    ("status", 1, "|u1"),
+/// The address of a view's first value (its columns are contiguous).
+type Column = fn(&Views) -> usize;
+
+/// The arrays of a batch: name, columns (1: shape (n,)), type string, item
+/// size (bytes) and where its values are.
+const VIEWS: [(&str, usize, &str, usize, Column); 16] = [
+    ("t", 1, F8, 8, |v| v.t.as_ptr() as usize),
+    ("step", 1, U8, 8, |v| v.step.as_ptr() as usize),
+    ("q", 3, F8, 8, |v| v.q.as_ptr() as usize),
+    ("qd", 3, F8, 8, |v| v.qd.as_ptr() as usize),
+    ("tau", 3, F8, 8, |v| v.tau.as_ptr() as usize),
+    ("tip", 2, F8, 8, |v| v.tip.as_ptr() as usize),
+    ("tip_des", 2, F8, 8, |v| v.tip_des.as_ptr() as usize),
+    ("tip_cmd", 2, F8, 8, |v| v.tip_cmd.as_ptr() as usize),
+    ("force", 2, F8, 8, |v| v.force.as_ptr() as usize),
+    ("force_sensor", 2, F8, 8, |v| {
+        v.force_sensor.as_ptr() as usize
+    }),
+    ("setpoint", 2, F8, 8, |v| v.setpoint.as_ptr() as usize),
+    ("accommodation", 2, F8, 8, |v| {
+        v.accommodation.as_ptr() as usize
+    }),
+    ("depth_err", 1, F8, 8, |v| v.depth_err.as_ptr() as usize),
+    ("in_soil", 1, "|b1", 1, |v| v.in_soil.as_ptr() as usize),
+    ("failures", 1, U4, 4, |v| v.failures.as_ptr() as usize),
+    ("status", 1, "|u1", 1, |v| v.status.as_ptr() as usize),
 ];
 
 /// One array over a batch's columns, as numpy reads it.
@@ -412,25 +420,8 @@ impl PyBatch {
         let owner = fleet.views_owner();
         VIEWS
             .iter()
-            .map(|&(name, cols, typestr)| {
-                let (ptr, itemsize) = match name {
-                    "t" => (v.t.as_ptr() as usize, 8),
-                    "step" => (v.step.as_ptr() as usize, 8),
-                    "q" => (v.q.as_ptr() as usize, 8),
-                    "qd" => (v.qd.as_ptr() as usize, 8),
-                    "tau" => (v.tau.as_ptr() as usize, 8),
-                    "tip" => (v.tip.as_ptr() as usize, 8),
-                    "tip_des" => (v.tip_des.as_ptr() as usize, 8),
-                    "tip_cmd" => (v.tip_cmd.as_ptr() as usize, 8),
-                    "force" => (v.force.as_ptr() as usize, 8),
-                    "force_sensor" => (v.force_sensor.as_ptr() as usize, 8),
-                    "setpoint" => (v.setpoint.as_ptr() as usize, 8),
-                    "accommodation" => (v.accommodation.as_ptr() as usize, 8),
-                    "depth_err" => (v.depth_err.as_ptr() as usize, 8),
-                    "in_soil" => (v.in_soil.as_ptr() as usize, 1),
-                    "failures" => (v.failures.as_ptr() as usize, 4),
-                    _ => (v.status.as_ptr() as usize, 1),
-                };
+            .map(|&(_, cols, typestr, itemsize, column)| {
+                let ptr = column(v);
                 let view = BatchView {
                     _owner: owner.clone(),
                     ptr,

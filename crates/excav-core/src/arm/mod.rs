@@ -360,6 +360,20 @@ impl<T: Real> IkSolution<T> {
         }
     }
 
+    /// The joint angles of every lane, rad: [`IkSolution::angles`] lane by
+    /// lane (its atan2 are scalar; for the rare lanes and the `external`
+    /// controller's recorded command).
+    pub fn lane_angles(&self) -> [T; 3] {
+        let mut out = [T::splat(0.0); 3];
+        for i in 0..T::WIDTH {
+            let a = self.lane(i).angles();
+            for k in 0..3 {
+                out[k].set_lane(i, a[k]);
+            }
+        }
+        out
+    }
+
     /// The wrist point (x, y), m.
     #[inline(always)]
     pub fn wrist(&self) -> (T, T) {

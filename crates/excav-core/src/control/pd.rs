@@ -34,14 +34,10 @@ pub fn command_errors<T: Real>(
     let (e, ok) = sol.angle_errors_lanes(q, trig);
     let q_cmd = crate::lanes::each(|k| q[k] + e[k]);
     T::rare(!ok.all(), (q_cmd, e), |(mut q_cmd, mut e)| {
-        for i in 0..T::WIDTH {
-            if !ok.lane(i) {
-                let a = sol.lane(i).angles();
-                for k in 0..3 {
-                    q_cmd[k].set_lane(i, a[k]);
-                    e[k].set_lane(i, a[k] - q[k].lane(i));
-                }
-            }
+        let a = sol.lane_angles();
+        for k in 0..3 {
+            q_cmd[k] = T::select(ok, q_cmd[k], a[k]);
+            e[k] = T::select(ok, e[k], a[k] - q[k]);
         }
         (q_cmd, e)
     })
