@@ -6,12 +6,12 @@
 //! to the bit; for lanes in a batch and lanes the kernel does not cover
 //! (a sensor model), at several widths and thread counts. A lane's state
 //! taken out is the scalar's state word for word, and a state put in steps
-//! on as the scalar does.
+//! on as the scalar does. A fleet keeps current only the views asked for.
 
 mod common;
 
 use common::SplitMix64;
-use excav::fleet::{Fleet, Inputs, Status, Views};
+use excav::fleet::{Fleet, Inputs, Status, View, Views};
 use excav::lanes::Isa;
 use excav::{ControllerKind, Error, Scenario, Simulator, StepRecord};
 use nalgebra::{Vector2, Vector3};
@@ -250,4 +250,94 @@ fn a_state_put_in_steps_on_as_the_scalar_does() {
     assert!(!stopped.unwrap());
     assert_eq!(asked, 1);
     assert!(long.views().step[0].load(std::sync::atomic::Ordering::Relaxed) < 1000);
+}
+
+#[test]
+fn a_fleet_keeps_current_only_the_views_asked_for() {
+    let kind = ControllerKind::External;
+    let scs = scenarios(7, 21, kind);
+    let sims: Vec<Simulator> = scs.iter().map(|s| s.build().unwrap()).collect();
+    let q0: Vec<Vector3<f64>> = sims.iter().map(|s| s.q()).collect();
+    let all = Fleet::new(sims.clone(), 4, Isa::detect(), 1).unwrap();
+    let lazy = Fleet::new(sims.clone(), 4, Isa::detect(), 1).unwrap();
+    lazy.keep_no_views();
+    lazy.keep_views(&[View::Q, View::Qd]);
+    assert!(lazy.views().is_kept(View::Q) && !lazy.views().is_kept(View::T));
+    let n = sims.len();
+    let t0: Vec<f64> = (0..n).map(|i| lazy.views().t.get(i)).collect();
+    let (mut rng, mut call) = (SplitMix64(99), 0);
+    let mut before_fail = None;
+    while lazy.views().status(1) == Status::Running {
+        // The same inputs for both (from the kept views, the same in both).
+        let (tau, _) = inputs(kind, &mut rng, lazy.views(), &q0, call);
+        let given = Inputs {
+            tau: tau.as_deref(),
+            accommodation: None,
+        };
+        let q_before: Vec<f64> = (0..3 * n).map(|c| lazy.views().q.get(c)).collect();
+        assert!(all.step(3, &given, || false).unwrap());
+        assert!(lazy.step(3, &given, || false).unwrap());
+        for (i, &t0) in t0.iter().enumerate() {
+            for k in 0..3 {
+                let c = k * n + i;
+                assert_eq!(
+                    lazy.views().q.get(c).to_bits(),
+                    all.views().q.get(c).to_bits()
+                );
+                assert_eq!(
+                    lazy.views().qd.get(c).to_bits(),
+                    all.views().qd.get(c).to_bits()
+                );
+            }
+            let (a, b) = (all.views().status(i), lazy.views().status(i));
+            assert_eq!(a, b, "lane {i}: the status is always current");
+            // Lanes in a batch leave a view not kept alone; the scalar path
+            // (lane 2) writes all.
+            if i != 2 && b == Status::Running {
+                assert_eq!(lazy.views().t.get(i), t0, "lane {i} call {call}");
+            }
+        }
+        if lazy.views().status(1) == Status::Failed {
+            before_fail = Some(q_before);
+        }
+        call += 1;
+    }
+    // The failed lane's kept views hold the end of the last call it
+    // completed (as in a fleet keeping all); one not kept shows the lane at
+    // the failure, as its state does.
+    let q_before = before_fail.expect("the wild lane fails");
+    assert!(all.views().status(1) == Status::Failed);
+    for k in 0..3 {
+        assert_eq!(lazy.views().q.get(k * n + 1), q_before[k * n + 1]);
+    }
+    assert_eq!(
+        lazy.views().t.get(1).to_bits(),
+        lazy.state(1).0.record().t.to_bits()
+    );
+    // A view kept anew is written now from every running lane, and stays
+    // current.
+    lazy.keep_views(&View::ALL);
+    let running: Vec<usize> = (0..n)
+        .filter(|&i| all.views().status(i) == Status::Running)
+        .collect();
+    assert!(running.len() > 3);
+    for _ in 0..2 {
+        for &i in &running {
+            assert!(
+                same_view(lazy.views(), i, all.state(i).0.record()),
+                "lane {i}"
+            );
+            assert!(
+                same_view(all.views(), i, all.state(i).0.record()),
+                "lane {i}"
+            );
+        }
+        let tau: Vec<f64> = (0..3 * n).map(|c| all.views().tau.get(c) * 0.5).collect();
+        let given = Inputs {
+            tau: Some(&tau),
+            accommodation: None,
+        };
+        assert!(all.step(2, &given, || false).unwrap());
+        assert!(lazy.step(2, &given, || false).unwrap());
+    }
 }

@@ -10,6 +10,10 @@ Loops, interleaved round by round on fresh batches of the same lanes
 `step(k, tau=a)`. The figure is each loop's median over rounds and the ratio
 of the per-period loop to the one call.
 
+A Batch keeps current the views a program has taken (it pays for those
+only); every batch here takes the views excav.gym's observation and reward
+read (`--views`, "all" for every one), as a policy in the loop would.
+
     python3 benches/python/batch_overhead.py [--n 1024] [--steps 2000] [--rounds 7]
 """
 
@@ -27,7 +31,21 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=7)
     ap.add_argument("--controllers", default="pd,compliance,external")
     ap.add_argument("--threads", type=int, default=None)
+    ap.add_argument(
+        "--views",
+        default="q,qd,tip,tip_des,depth_err,force,force_sensor,in_soil,t,status",
+        help="views each batch takes (comma-separated; all: every one)",
+    )
     a = ap.parse_args()
+    views = (
+        [
+            "t", "step_index", "q", "qd", "tau", "tip", "tip_des", "tip_cmd", "force",
+            "force_sensor", "setpoint", "accommodation", "depth_err", "in_soil",
+            "failures", "status",
+        ]
+        if a.views == "all"
+        else [v for v in a.views.split(",") if v]
+    )
     import numpy as np
 
     sc = excav.Scenario.builtin("paper-moving")
@@ -35,10 +53,13 @@ def main() -> None:
 
     def fresh(ctrl: str) -> "excav.Batch":
         b = excav.Batch(sc, a.n, vary=vary, seed=1, controller=ctrl, threads=a.threads)
+        for v in views:
+            getattr(b, v)
         b.step(1)  # the pool awake
         return b
 
     print(f"lanes {a.n}, {a.steps} control periods a loop, median of {a.rounds} rounds")
+    print(f"views taken: {', '.join(views)}")
     print("| controller | one step(k) (ms) | k × step() (ms) | per call (µs) | ratio |")
     print("|---|---|---|---|---|")
     for ctrl in a.controllers.split(","):

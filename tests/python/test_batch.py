@@ -110,6 +110,21 @@ def test_views_are_read_only_zero_copy_and_stay_put():
     assert np.all(b.step_index == 50)
 
 
+def test_a_view_first_taken_late_shows_the_current_step():
+    # A batch keeps current only the views taken; one taken after 70 steps
+    # is written then, and kept from there on.
+    b = excav.Batch(_short(), 5, vary=SOILS, seed=4)
+    sims = _simulators(b)
+    b.step(70)
+    for sim in sims:
+        sim.step(70)
+    for i, sim in enumerate(sims):
+        _same_lane(b, i, sim.state)
+    b.step(30)
+    for i, sim in enumerate(sims):
+        _same_lane(b, i, sim.step(30))
+
+
 def test_views_outlive_the_batch():
     b = excav.Batch(_short(), 3)
     b.step(20)

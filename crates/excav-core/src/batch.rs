@@ -444,25 +444,32 @@ impl<const W: usize> Batch<W> {
         !(self.offset[0].eq(zero) & self.offset[1].eq(zero)).all()
     }
 
-    /// Lane `i`'s `external` torque (N·m, finite), held from this period on
-    /// and clamped by the limits: [`Simulator::set_external_torque`].
-    pub fn set_torque(&mut self, i: usize, tau: [f64; 3]) {
-        debug_assert_eq!(self.kind, ControllerKind::External);
-        let limit = self.limit.map(|l| l.lane(i));
-        let (sat, hit) = saturate(&limit, &tau);
-        for k in 0..3 {
-            self.ext[k].set_lane(i, tau[k]);
-            self.cmd[k].set_lane(i, sat[k]);
-        }
-        self.saturated.set_lane(i, if hit { 1.0 } else { 0.0 });
+    /// The lanes `running` (a bit a lane) as a mask.
+    fn lanes_of(running: u32) -> <Lanes<W> as Real>::Mask {
+        Lanes::<W>::from_fn(|j| f64::from(running >> j & 1)).gt(Lanes::splat(0.0))
     }
 
-    /// Lane `i`'s accommodation from outside (m, finite), from its next
-    /// command on: [`Simulator::set_accommodation_offset`].
-    pub fn set_offset(&mut self, i: usize, offset: [f64; 2]) {
+    /// The `external` torques of the lanes `running` (a bit a lane; N·m,
+    /// finite; `tau[k][j]` is joint k of lane j), held from this period on
+    /// and clamped by the limits: [`Simulator::set_external_torque`].
+    pub fn set_torques(&mut self, running: u32, tau: &[[f64; W]; 3]) {
+        debug_assert_eq!(self.kind, ControllerKind::External);
+        let m = Self::lanes_of(running);
+        let ext = each(|k| Real::select(m, Lanes(tau[k]), self.ext[k]));
+        let (sat, hit) = saturate(&self.limit, &ext);
+        self.ext = ext;
+        self.cmd = each(|k| Real::select(m, sat[k], self.cmd[k]));
+        let (one, zero) = (Lanes::splat(1.0), Lanes::splat(0.0));
+        self.saturated = Real::select(m & hit, one, Real::select(m, zero, self.saturated));
+    }
+
+    /// The accommodations from outside of the lanes `running` (a bit a
+    /// lane; m, finite; `offset[k][j]` is axis k of lane j), from their
+    /// next command on: [`Simulator::set_accommodation_offset`].
+    pub fn set_offsets(&mut self, running: u32, offset: &[[f64; W]; 2]) {
         debug_assert_ne!(self.kind, ControllerKind::External);
-        self.offset[0].set_lane(i, offset[0]);
-        self.offset[1].set_lane(i, offset[1]);
+        let m = Self::lanes_of(running);
+        self.offset = each(|k| Real::select(m, Lanes(offset[k]), self.offset[k]));
         self.has_offset = self.offset_nonzero();
     }
 
@@ -562,9 +569,10 @@ impl<const W: usize> Batch<W> {
 
     /// The current step of the lanes `running` (a bit a lane) into lanes
     /// `first..first + W` of `views`: the values of [`Batch::record`] that
-    /// the views show, written straight from the lanes (a fleet writes them
-    /// after every call, so a call of one step pays for them every step: the
-    /// common case of every lane running is written without a test a lane).
+    /// the views kept current show ([`crate::fleet::View`]), written straight
+    /// from the lanes (a fleet writes them after every call, so a call of one
+    /// step pays for them every step: the common case of every lane running
+    /// is written without a test a lane).
     #[inline(always)]
     pub fn write_views(&self, first: usize, running: u32, views: &crate::fleet::Views) {
         if running == (1u32 << W) - 1 {
@@ -577,32 +585,43 @@ impl<const W: usize> Batch<W> {
     /// [`Batch::write_views`]; `ALL`: every lane runs.
     #[inline(always)]
     fn put_views<const ALL: bool>(&self, first: usize, running: u32, views: &crate::fleet::Views) {
+        use crate::fleet::View;
         use std::sync::atomic::Ordering::Relaxed;
         let n = views.n;
-        let put = |col: &crate::fleet::F64s, k: usize, v: &Lanes<W>| {
-            col.put_lanes::<W, ALL>(k * n + first, &v.0, running)
+        let kept = views.kept();
+        let put = |v: View, col: &crate::fleet::F64s, x: &[Lanes<W>]| {
+            if kept & v.bit() != 0 {
+                for (k, x) in x.iter().enumerate() {
+                    col.put_lanes::<W, ALL>(k * n + first, &x.0, running);
+                }
+            }
         };
-        for k in 0..3 {
-            put(&views.q, k, &self.x[k]);
-            put(&views.qd, k, &self.x[3 + k]);
-            put(&views.tau, k, &self.cmd[k]);
-        }
-        for k in 0..2 {
-            put(&views.tip, k, &self.point.tip[k]);
-            put(&views.tip_des, k, &self.r_tip_des[k]);
-            put(&views.tip_cmd, k, &self.r_tip_cmd[k]);
-            put(&views.force, k, &self.r_force[k]);
-            put(&views.force_sensor, k, &self.r_force[k]);
-            put(&views.setpoint, k, &self.soil.env[k]);
-            put(&views.accommodation, k, &self.r_xf[k]);
-        }
-        put(&views.t, 0, &(self.k * self.dt));
-        put(&views.depth_err, 0, &self.r_depth_err);
-        for j in (0..W).filter(|&j| ALL || running & (1 << j) != 0) {
-            let i = first + j;
-            views.step[i].store(self.k.0[j] as u64, Relaxed);
-            views.in_soil[i].store(u8::from(self.soil.in_soil.0[j] > 0.0), Relaxed);
-            views.failures[i].store(self.failures.0[j] as u32, Relaxed);
+        put(View::Q, &views.q, &self.x[..3]);
+        put(View::Qd, &views.qd, &self.x[3..]);
+        put(View::Tau, &views.tau, &self.cmd);
+        put(View::Tip, &views.tip, &self.point.tip);
+        put(View::TipDes, &views.tip_des, &self.r_tip_des);
+        put(View::TipCmd, &views.tip_cmd, &self.r_tip_cmd);
+        put(View::Force, &views.force, &self.r_force);
+        put(View::ForceSensor, &views.force_sensor, &self.r_force);
+        put(View::Setpoint, &views.setpoint, &self.soil.env);
+        put(View::Accommodation, &views.accommodation, &self.r_xf);
+        put(View::T, &views.t, &[self.k * self.dt]);
+        put(View::DepthErr, &views.depth_err, &[self.r_depth_err]);
+        let ints = View::Step.bit() | View::InSoil.bit() | View::Failures.bit();
+        if kept & ints != 0 {
+            for j in (0..W).filter(|&j| ALL || running & (1 << j) != 0) {
+                let i = first + j;
+                if kept & View::Step.bit() != 0 {
+                    views.step[i].store(self.k.0[j] as u64, Relaxed);
+                }
+                if kept & View::InSoil.bit() != 0 {
+                    views.in_soil[i].store(u8::from(self.soil.in_soil.0[j] > 0.0), Relaxed);
+                }
+                if kept & View::Failures.bit() != 0 {
+                    views.failures[i].store(self.failures.0[j] as u32, Relaxed);
+                }
+            }
         }
     }
 

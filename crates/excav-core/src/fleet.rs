@@ -13,7 +13,9 @@
 //! per quantity and component, lane-major within a column (the `(n, 3)`
 //! view of `q` is `q[k * n + i]`), as atomics so the worker threads write
 //! their lanes in place; a reader (numpy, through the Python glue) sees
-//! them between calls.
+//! them between calls. A fleet keeps current the views asked for
+//! ([`Fleet::keep_views`]; all, unless told otherwise): a caller stepping one
+//! period a call pays for the views it reads only.
 
 use crate::batch::{Batch, lane_kernel_covers};
 use crate::control::ControllerKind;
@@ -67,9 +69,17 @@ impl F64s {
             }
         }
     }
+    /// Values `at..at + W` of the column of `n` values that holds value
+    /// `at` (0 past the column's end: a last group's idle lanes).
+    #[inline]
+    fn lanes<const W: usize>(&self, at: usize, n: usize) -> [f64; W] {
+        let end = (at / n + 1) * n;
+        std::array::from_fn(|j| if at + j < end { self.get(at + j) } else { 0.0 })
+    }
+
     /// Sets value `i`.
     #[inline]
-    pub(crate) fn set(&self, i: usize, v: f64) {
+    pub fn set(&self, i: usize, v: f64) {
         self.0[i].store(v.to_bits(), Ordering::Relaxed);
     }
     /// Value `i`.
@@ -82,11 +92,76 @@ impl F64s {
     }
 }
 
+/// A column of [`Views`] that a fleet can keep current after every call or
+/// not ([`Fleet::keep_views`]); the status is always current.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+pub enum View {
+    /// [`Views::t`].
+    T,
+    /// [`Views::step`].
+    Step,
+    /// [`Views::q`].
+    Q,
+    /// [`Views::qd`].
+    Qd,
+    /// [`Views::tau`].
+    Tau,
+    /// [`Views::tip`].
+    Tip,
+    /// [`Views::tip_des`].
+    TipDes,
+    /// [`Views::tip_cmd`].
+    TipCmd,
+    /// [`Views::force`].
+    Force,
+    /// [`Views::force_sensor`].
+    ForceSensor,
+    /// [`Views::setpoint`].
+    Setpoint,
+    /// [`Views::accommodation`].
+    Accommodation,
+    /// [`Views::depth_err`].
+    DepthErr,
+    /// [`Views::in_soil`].
+    InSoil,
+    /// [`Views::failures`].
+    Failures,
+}
+
+impl View {
+    /// Every view.
+    pub const ALL: [View; 15] = [
+        View::T,
+        View::Step,
+        View::Q,
+        View::Qd,
+        View::Tau,
+        View::Tip,
+        View::TipDes,
+        View::TipCmd,
+        View::Force,
+        View::ForceSensor,
+        View::Setpoint,
+        View::Accommodation,
+        View::DepthErr,
+        View::InSoil,
+        View::Failures,
+    ];
+
+    /// Its bit in a set of views.
+    pub(crate) const fn bit(self) -> u32 {
+        1 << self as u8
+    }
+}
+
 /// The lanes' current step: every column is lane-major (value `k * n + i`
 /// is component k of lane i).
 pub struct Views {
     /// Lanes.
     pub n: usize,
+    /// The views kept current after every call ([`View::bit`]s).
+    kept: AtomicU32,
     /// Time, s (n).
     pub t: F64s,
     /// Control steps taken (n).
@@ -126,6 +201,7 @@ impl Views {
         let bytes = || (0..n).map(|_| AtomicU8::new(0)).collect();
         Views {
             n,
+            kept: AtomicU32::new(View::ALL.iter().fold(0, |m, v| m | v.bit())),
             t: F64s::new(n),
             step: (0..n).map(|_| AtomicU64::new(0)).collect(),
             q: F64s::new(3 * n),
@@ -148,24 +224,90 @@ impl Views {
     /// Lane `i`'s step from its record (a lane in a batch writes its own,
     /// the same values: [`Batch::write_views`]).
     fn write(&self, i: usize, r: &StepRecord) {
+        self.write_some(i, r, u32::MAX);
+    }
+
+    /// The views of `which` ([`View::bit`]s) of lane `i` from its record.
+    fn write_some(&self, i: usize, r: &StepRecord, which: u32) {
         let n = self.n;
-        let v2 = |c: &F64s, v: &Vector2<f64>| (0..2).for_each(|k| c.set(k * n + i, v[k]));
-        let v3 = |c: &F64s, v: &Vector3<f64>| (0..3).for_each(|k| c.set(k * n + i, v[k]));
-        self.t.set(i, r.t);
-        self.step[i].store(r.step, Ordering::Relaxed);
-        v3(&self.q, &r.q);
-        v3(&self.qd, &r.qd);
-        v3(&self.tau, &r.tau);
-        v2(&self.tip, &r.tip);
-        v2(&self.tip_des, &r.tip_des);
-        v2(&self.tip_cmd, &r.tip_cmd);
-        v2(&self.force, &r.force);
-        v2(&self.force_sensor, &r.force_sensor);
-        v2(&self.setpoint, &r.env);
-        v2(&self.accommodation, &r.ctrl.accommodation);
-        self.depth_err.set(i, r.depth_err);
-        self.in_soil[i].store(u8::from(r.in_soil), Ordering::Relaxed);
-        self.failures[i].store(r.failures, Ordering::Relaxed);
+        let has = |v: View| which & v.bit() != 0;
+        let v2 = |v: View, c: &F64s, x: &Vector2<f64>| {
+            if has(v) {
+                (0..2).for_each(|k| c.set(k * n + i, x[k]));
+            }
+        };
+        let v3 = |v: View, c: &F64s, x: &Vector3<f64>| {
+            if has(v) {
+                (0..3).for_each(|k| c.set(k * n + i, x[k]));
+            }
+        };
+        if has(View::T) {
+            self.t.set(i, r.t);
+        }
+        if has(View::Step) {
+            self.step[i].store(r.step, Ordering::Relaxed);
+        }
+        v3(View::Q, &self.q, &r.q);
+        v3(View::Qd, &self.qd, &r.qd);
+        v3(View::Tau, &self.tau, &r.tau);
+        v2(View::Tip, &self.tip, &r.tip);
+        v2(View::TipDes, &self.tip_des, &r.tip_des);
+        v2(View::TipCmd, &self.tip_cmd, &r.tip_cmd);
+        v2(View::Force, &self.force, &r.force);
+        v2(View::ForceSensor, &self.force_sensor, &r.force_sensor);
+        v2(View::Setpoint, &self.setpoint, &r.env);
+        v2(
+            View::Accommodation,
+            &self.accommodation,
+            &r.ctrl.accommodation,
+        );
+        if has(View::DepthErr) {
+            self.depth_err.set(i, r.depth_err);
+        }
+        if has(View::InSoil) {
+            self.in_soil[i].store(u8::from(r.in_soil), Ordering::Relaxed);
+        }
+        if has(View::Failures) {
+            self.failures[i].store(r.failures, Ordering::Relaxed);
+        }
+    }
+
+    /// The address of view `v`'s first value (its values are contiguous,
+    /// lane-major; f64, u64 for the step, u8 for in-soil, u32 for failures).
+    pub fn address(&self, v: View) -> usize {
+        match v {
+            View::T => self.t.as_ptr() as usize,
+            View::Step => self.step.as_ptr() as usize,
+            View::Q => self.q.as_ptr() as usize,
+            View::Qd => self.qd.as_ptr() as usize,
+            View::Tau => self.tau.as_ptr() as usize,
+            View::Tip => self.tip.as_ptr() as usize,
+            View::TipDes => self.tip_des.as_ptr() as usize,
+            View::TipCmd => self.tip_cmd.as_ptr() as usize,
+            View::Force => self.force.as_ptr() as usize,
+            View::ForceSensor => self.force_sensor.as_ptr() as usize,
+            View::Setpoint => self.setpoint.as_ptr() as usize,
+            View::Accommodation => self.accommodation.as_ptr() as usize,
+            View::DepthErr => self.depth_err.as_ptr() as usize,
+            View::InSoil => self.in_soil.as_ptr() as usize,
+            View::Failures => self.failures.as_ptr() as usize,
+        }
+    }
+
+    /// The address of the status column's first value (u8, n).
+    pub fn status_address(&self) -> usize {
+        self.status.as_ptr() as usize
+    }
+
+    /// The views kept current after every call, as [`View::bit`]s.
+    #[inline]
+    pub(crate) fn kept(&self) -> u32 {
+        self.kept.load(Ordering::Relaxed)
+    }
+
+    /// Whether `v` is kept current after every call.
+    pub fn is_kept(&self, v: View) -> bool {
+        self.kept() & v.bit() != 0
     }
 
     fn set_status(&self, i: usize, s: Status) {
@@ -191,9 +333,28 @@ pub struct Inputs<'a> {
     pub accommodation: Option<&'a [f64]>,
 }
 
+/// Which inputs a call gives ([`Fleet::step_given`]): their values are in
+/// [`Fleet::inputs`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Given {
+    /// `external` torques.
+    pub tau: bool,
+    /// Accommodations from outside.
+    pub accommodation: bool,
+}
+
+/// The columns a call's inputs are written in, lane-major as [`Views`]
+/// ([`Fleet::step_given`] reads those it is told are given).
+pub struct InputColumns {
+    /// `external` torques, N·m (3n).
+    pub tau: F64s,
+    /// Accommodations from outside, m (2n).
+    pub accommodation: F64s,
+}
+
 /// A call's inputs as the threads read them.
 #[derive(Clone, Copy)]
-struct Given<'a> {
+struct Read<'a> {
     tau: Option<&'a F64s>,
     accommodation: Option<&'a F64s>,
 }
@@ -247,6 +408,13 @@ struct Group {
     kind: ControllerKind,
     substeps: u32,
     slots: Vec<Slot>,
+    /// The slots in [`Mode::Lane`], a bit each (a call reads these two, not
+    /// the slots, while no lane changes mode).
+    lanes: u32,
+    /// Whether a slot is in [`Mode::Scalar`].
+    scalars: bool,
+    /// The fleet's index of slot 0 (slot j is lane `first + j`).
+    first: usize,
 }
 
 /// `k` control periods of a group's batch, compiled for the dispatch's
@@ -259,22 +427,28 @@ struct StepLanes<'a, const V: usize> {
 }
 
 impl<const V: usize> LaneKernel for StepLanes<'_, V> {
-    type Output = ();
+    /// Whether a lane ended.
+    type Output = bool;
     #[inline(always)]
-    fn run<const W: usize>(self) {
+    fn run<const W: usize>(self) -> bool {
         let b = self.batch;
+        let mut ended = false;
         for _ in 0..self.k {
             b.step();
             if !b.any_ended() {
                 continue;
             }
+            ended = true;
             for (i, s) in self.slots.iter_mut().enumerate() {
                 if s.mode == Mode::Lane && b.has_ended(i) {
                     b.unload(i, &mut s.sim);
                     match b.take_error(i) {
                         Some(e) => {
                             // Its views keep the end of the last call it completed
-                            // (as on the scalar path: every number there is real).
+                            // (as on the scalar path: every number there is real);
+                            // those not kept show it at the failure, as its state does.
+                            self.views
+                                .write_some(s.lane, s.sim.record(), !self.views.kept());
                             s.failure = Some(e);
                             self.views.set_status(s.lane, Status::Failed);
                         }
@@ -291,10 +465,21 @@ impl<const V: usize> LaneKernel for StepLanes<'_, V> {
                 break;
             }
         }
+        ended
     }
 }
 
 impl Group {
+    /// [`Group::lanes`] and [`Group::scalars`] from the slots' modes.
+    fn remask(&mut self) {
+        self.lanes = self
+            .slots
+            .iter()
+            .enumerate()
+            .fold(0, |m, (j, s)| m | u32::from(s.mode == Mode::Lane) << j);
+        self.scalars = self.slots.iter().any(|s| s.mode == Mode::Scalar);
+    }
+
     /// Whether `sim` runs in this group's batch.
     fn fits(&self, sim: &Simulator) -> bool {
         self.batch.is_some()
@@ -332,6 +517,7 @@ impl Group {
                 (None, false) => Status::Running,
             },
         );
+        self.remask();
     }
 
     /// Slot `j`'s simulator as it stands now (unloaded from the batch if it
@@ -357,49 +543,67 @@ impl Group {
     }
 
     /// Gives the running lanes this call's inputs.
-    fn apply(&mut self, inputs: Given<'_>, n: usize) {
+    fn apply(&mut self, inputs: Read<'_>, n: usize) {
         if inputs.tau.is_none() && inputs.accommodation.is_none() {
             return;
         }
-        let tau = |i: usize| {
-            inputs
-                .tau
-                .map(|t| [t.get(i), t.get(n + i), t.get(2 * n + i)])
-        };
-        let off = |i: usize| inputs.accommodation.map(|a| [a.get(i), a.get(n + i)]);
-        let slots = &mut self.slots;
-        if let Some(b) = &mut self.batch {
+        let (first, lanes) = (self.first, self.lanes);
+        if let Some(b) = &mut self.batch
+            && lanes != 0
+        {
             with_batch!(b, b => {
-                for (j, s) in slots.iter().enumerate().filter(|(_, s)| s.mode == Mode::Lane) {
-                    if let Some(tau) = tau(s.lane) {
-                        b.set_torque(j, tau);
-                    }
-                    if let Some(off) = off(s.lane) {
-                        b.set_offset(j, off);
-                    }
+                if let Some(t) = inputs.tau {
+                    b.set_torques(lanes, &std::array::from_fn(|k| t.lanes(k * n + first, n)));
+                }
+                if let Some(a) = inputs.accommodation {
+                    b.set_offsets(lanes, &std::array::from_fn(|k| a.lanes(k * n + first, n)));
                 }
             });
         }
-        for s in slots.iter_mut().filter(|s| s.mode == Mode::Scalar) {
-            if let Some(tau) = tau(s.lane) {
-                s.sim.set_external_torque(tau.into());
-            }
-            if let Some(off) = off(s.lane) {
-                s.sim.set_accommodation_offset(off.into());
+        if self.scalars {
+            for s in self.slots.iter_mut().filter(|s| s.mode == Mode::Scalar) {
+                let i = s.lane;
+                if let Some(t) = inputs.tau {
+                    s.sim.set_external_torque(Vector3::new(
+                        t.get(i),
+                        t.get(n + i),
+                        t.get(2 * n + i),
+                    ));
+                }
+                if let Some(a) = inputs.accommodation {
+                    s.sim
+                        .set_accommodation_offset(Vector2::new(a.get(i), a.get(n + i)));
+                }
             }
         }
     }
 
     /// `k` control periods of every running lane (fewer for a lane that
     /// ends), then the views of the lanes still running.
-    fn step(&mut self, isa: Isa, k: u64, inputs: Given<'_>, views: &Views) {
+    fn step(&mut self, isa: Isa, k: u64, inputs: Read<'_>, views: &Views) {
+        if self.lanes == 0 && !self.scalars {
+            return;
+        }
         self.apply(inputs, views.n);
         if let Some(b) = &mut self.batch
-            && self.slots.iter().any(|s| s.mode == Mode::Lane)
+            && self.lanes != 0
         {
+            // The kernel is a function of its own (inlined into a loop over
+            // the groups it ran 10-30 % slower).
             let slots = &mut self.slots[..];
-            with_batch!(b, b => run_lanes(isa, b, slots, k, views));
+            if with_batch!(b, b => run_lanes(isa, b, slots, k, views)) {
+                self.remask();
+            }
         }
+        if self.scalars {
+            self.step_scalars(k, views);
+            self.remask();
+        }
+        self.refresh_views(views);
+    }
+
+    /// `k` control periods of the lanes on the scalar path.
+    fn step_scalars(&mut self, k: u64, views: &Views) {
         for s in &mut self.slots {
             if s.mode != Mode::Scalar {
                 continue;
@@ -424,29 +628,27 @@ impl Group {
                 }
             }
         }
-        if let Some(b) = &self.batch {
-            // A group's lanes are consecutive: slot j is lane first + j.
-            let first = self.slots[0].lane;
-            with_batch!(b, b => {
-                let running = self.slots.iter().enumerate().fold(0, |m, (j, s)| {
-                    m | u32::from(s.mode == Mode::Lane) << j
-                });
-                if running != 0 {
-                    b.write_views(first, running, views);
-                }
-            });
+    }
+
+    /// Writes the views kept now of the lanes running in the batch.
+    fn refresh_views(&self, views: &Views) {
+        if let Some(b) = &self.batch
+            && self.lanes != 0
+        {
+            with_batch!(b, b => b.write_views(self.first, self.lanes, views));
         }
     }
 }
 
-/// [`StepLanes`] of a batch of width `V`, dispatched for `isa`.
+/// [`StepLanes`] of a batch of width `V`, dispatched for `isa`: whether a
+/// lane ended.
 fn run_lanes<const V: usize>(
     isa: Isa,
     batch: &mut Batch<V>,
     slots: &mut [Slot],
     k: u64,
     views: &Views,
-) {
+) -> bool {
     dispatch::<V, _>(
         isa,
         StepLanes {
@@ -455,7 +657,7 @@ fn run_lanes<const V: usize>(
             k,
             views,
         },
-    );
+    )
 }
 
 /// A call the workers share: which one (a generation) and its inputs.
@@ -464,7 +666,7 @@ struct Call {
     generation: u64,
     k: u64,
     /// Whether `tau` / `accommodation` are given (their values are in
-    /// [`Shared::tau`] and [`Shared::accommodation`]).
+    /// [`Shared::inputs`]).
     tau: bool,
     accommodation: bool,
     shutdown: bool,
@@ -476,28 +678,29 @@ struct Call {
 /// What the fleet's threads share.
 struct Shared {
     isa: Isa,
-    groups: Vec<Mutex<Group>>,
+    /// The groups, in blocks of [`Shared::block`] neighbours (the last may
+    /// be short): a thread claims, locks and steps a block at a time.
+    blocks: Vec<Mutex<Vec<Group>>>,
+    /// Groups a block.
+    block: usize,
     views: Views,
-    /// The call's inputs, lane-major (f64 bits).
-    tau: F64s,
-    accommodation: F64s,
+    /// The call's inputs.
+    inputs: InputColumns,
     call: Mutex<Call>,
     wake: Condvar,
     /// The call's generation, readable without the lock (workers spin on it).
     generation: AtomicU64,
-    /// Thread t's share of the groups is `shares[t]..shares[t + 1]` (the
+    /// Thread t's share of the blocks is `shares[t]..shares[t + 1]` (the
     /// same every call, so a lane's memory stays in one core's cache).
     shares: Vec<usize>,
-    /// The next group of each share to claim: the generation in the high
-    /// 32 bits, the group in the low. A thread takes its own share first,
+    /// The next block of each share to claim: the generation in the high
+    /// 32 bits, the block in the low. A thread takes its own share first,
     /// then what is left of the others'.
     next: Vec<AtomicU64>,
-    /// Groups of the current call not yet stepped.
+    /// Blocks of the current call not yet stepped.
     left: AtomicUsize,
     /// Whether a group's step panicked (a bug; the fleet is then unusable).
     panicked: AtomicBool,
-    /// Groups a thread claims at once.
-    block: usize,
 }
 
 /// The fewest groups a thread of a fleet steps (32 lanes at AVX2).
@@ -508,20 +711,31 @@ const MIN_SHARE: usize = 8;
 const SPIN: std::time::Duration = std::time::Duration::from_micros(200);
 
 impl Shared {
-    fn lock(&self, g: usize) -> MutexGuard<'_, Group> {
+    fn lock(&self, b: usize) -> MutexGuard<'_, Vec<Group>> {
         // A panic inside a group's step is reported by the step; the lock's
         // data is whole (a lane is changed only between its steps).
-        self.groups[g].lock().unwrap_or_else(|p| p.into_inner())
+        self.blocks[b].lock().unwrap_or_else(|p| p.into_inner())
     }
 
-    /// Steps the groups of call `c` this thread claims, a block of
-    /// neighbours at a time (the lanes' columns are shared: threads writing
-    /// interleaved groups would fight over the same cache lines).
+    /// `f` of group `g`, its block locked.
+    fn group<R>(&self, g: usize, f: impl FnOnce(&mut Group) -> R) -> R {
+        f(&mut self.lock(g / self.block)[g % self.block])
+    }
+
+    /// Every group in turn.
+    fn each_group(&self, mut f: impl FnMut(&mut Group)) {
+        for b in 0..self.blocks.len() {
+            self.lock(b).iter_mut().for_each(&mut f);
+        }
+    }
+
+    /// Steps the blocks of call `c` this thread claims, one at a time (a
+    /// block is neighbours: the lanes' columns are shared, and threads
+    /// writing interleaved groups would fight over the same cache lines).
     fn work(&self, c: &Call, me: usize) {
-        let block = self.block as u64;
-        let inputs = Given {
-            tau: c.tau.then_some(&self.tau),
-            accommodation: c.accommodation.then_some(&self.accommodation),
+        let inputs = Read {
+            tau: c.tau.then_some(&self.inputs.tau),
+            accommodation: c.accommodation.then_some(&self.inputs.accommodation),
         };
         let tag = c.generation << 32;
         let shares = self.next.len();
@@ -532,26 +746,23 @@ impl Shared {
                 if v & !0xffff_ffff != tag || (v & 0xffff_ffff) >= end_of_share {
                     break;
                 }
-                let first = v & 0xffff_ffff;
-                let end = (first + block).min(end_of_share);
                 if next
-                    .compare_exchange(v, tag | end, Ordering::AcqRel, Ordering::Relaxed)
+                    .compare_exchange(v, v + 1, Ordering::AcqRel, Ordering::Relaxed)
                     .is_err()
                 {
                     continue;
                 }
-                for g in first as usize..end as usize {
-                    // A panic must not leave the call waiting for this group:
-                    // it is reported by the caller, after every group is counted.
-                    let stepped = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                        self.lock(g).step(self.isa, c.k, inputs, &self.views)
-                    }));
-                    if stepped.is_err() {
-                        self.panicked.store(true, Ordering::Release);
+                // A panic must not leave the call waiting for this block: it
+                // is reported by the caller, after every block is counted.
+                let stepped = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    for g in self.lock((v & 0xffff_ffff) as usize).iter_mut() {
+                        g.step(self.isa, c.k, inputs, &self.views);
                     }
+                }));
+                if stepped.is_err() {
+                    self.panicked.store(true, Ordering::Release);
                 }
-                self.left
-                    .fetch_sub((end - first) as usize, Ordering::AcqRel);
+                self.left.fetch_sub(1, Ordering::AcqRel);
             }
         }
     }
@@ -623,6 +834,7 @@ impl Fleet {
                     mode: Mode::Parked,
                 })
                 .collect();
+            let slots_first = slots[0].lane;
             let first = slots
                 .iter()
                 .find(|s| width > 1 && lane_kernel_covers(&s.sim))
@@ -639,32 +851,43 @@ impl Fleet {
                 kind,
                 substeps,
                 slots,
+                lanes: 0,
+                scalars: false,
+                first: slots_first,
             };
             for j in 0..g.slots.len() {
                 place.push((groups.len(), j));
                 g.place(j, &views);
             }
-            groups.push(Mutex::new(g));
+            groups.push(g);
         }
         // A thread steps at least MIN_SHARE groups: a worker woken for less
         // costs more than it saves.
         let threads = threads.clamp(1, groups.len().div_ceil(MIN_SHARE).max(1));
-        let groups_len = groups.len();
+        // Eight blocks a share: neighbours together, and some to steal.
+        let block = groups.len().div_ceil(8 * threads).max(1);
+        let mut blocks = Vec::new();
+        let mut groups = groups.into_iter().peekable();
+        while groups.peek().is_some() {
+            blocks.push(Mutex::new(groups.by_ref().take(block).collect()));
+        }
+        let blocks_len = blocks.len();
         let shared = Arc::new(Shared {
             isa,
-            groups,
+            blocks,
+            block,
             views,
-            tau: F64s::new(3 * n),
-            accommodation: F64s::new(2 * n),
+            inputs: InputColumns {
+                tau: F64s::new(3 * n),
+                accommodation: F64s::new(2 * n),
+            },
             call: Mutex::new(Call::default()),
             wake: Condvar::new(),
             generation: AtomicU64::new(0),
-            shares: (0..=threads).map(|t| t * groups_len / threads).collect(),
+            shares: (0..=threads).map(|t| t * blocks_len / threads).collect(),
             next: (0..threads).map(|_| AtomicU64::new(0)).collect(),
             left: AtomicUsize::new(0),
             panicked: AtomicBool::new(false),
-            // Eight blocks a share: neighbours together, and some to steal.
-            block: groups_len.div_ceil(8 * threads).max(1),
         });
         let workers = (1..threads)
             .map(|t| {
@@ -708,12 +931,29 @@ impl Fleet {
 
     /// How many lanes run in a batch now (the others on the scalar path or ended).
     pub fn batched(&self) -> usize {
-        (0..self.shared.groups.len())
-            .map(|g| {
-                let g = self.shared.lock(g);
-                g.slots.iter().filter(|s| s.mode == Mode::Lane).count()
-            })
-            .sum()
+        let mut lanes = 0;
+        self.shared
+            .each_group(|g| lanes += g.lanes.count_ones() as usize);
+        lanes
+    }
+
+    /// Keeps `views` current after every call, besides those kept already
+    /// (a view kept anew is written now from every lane's current step).
+    /// A new fleet keeps every view.
+    pub fn keep_views(&self, views: &[View]) {
+        let s = &*self.shared;
+        let add = views.iter().fold(0, |m, v| m | v.bit());
+        let before = s.views.kept.fetch_or(add, Ordering::Relaxed);
+        if before | add != before {
+            s.each_group(|g| g.refresh_views(&s.views));
+        }
+    }
+
+    /// Keeps only the status current after a call: a caller that reads few
+    /// views pays for those only ([`Fleet::keep_views`] brings one back). A
+    /// lane on the scalar path, or ended, has every view current still.
+    pub fn keep_no_views(&self) {
+        self.shared.views.kept.store(0, Ordering::Relaxed);
     }
 
     /// The lanes' current step.
@@ -732,45 +972,55 @@ impl Fleet {
     /// Returns false if `stop` cut it short; an error for inputs of the
     /// wrong length, or if a thread panicked (a bug: the lanes are then not
     /// to be trusted).
-    pub fn step(
-        &self,
-        k: u64,
-        inputs: &Inputs<'_>,
-        mut stop: impl FnMut() -> bool,
-    ) -> Result<bool> {
-        let s = &*self.shared;
+    pub fn step(&self, k: u64, inputs: &Inputs<'_>, stop: impl FnMut() -> bool) -> Result<bool> {
         let n = self.len();
-        for (name, given, len) in [
-            ("tau", inputs.tau, 3 * n),
-            ("accommodation", inputs.accommodation, 2 * n),
+        let columns = self.inputs();
+        for (name, given, column, len) in [
+            ("tau", inputs.tau, &columns.tau, 3 * n),
+            (
+                "accommodation",
+                inputs.accommodation,
+                &columns.accommodation,
+                2 * n,
+            ),
         ] {
-            if let Some(v) = given
-                && v.len() != len
-            {
-                return Err(Error::invalid(
-                    name,
-                    v.len(),
-                    &format!("{len} values (lane-major)"),
-                ));
+            if let Some(v) = given {
+                if v.len() != len {
+                    return Err(Error::invalid(
+                        name,
+                        v.len(),
+                        &format!("{len} values (lane-major)"),
+                    ));
+                }
+                v.iter().enumerate().for_each(|(i, &v)| column.set(i, v));
             }
         }
-        if let Some(t) = inputs.tau {
-            (0..3 * n).for_each(|i| s.tau.set(i, t[i]));
-        }
-        if let Some(a) = inputs.accommodation {
-            (0..2 * n).for_each(|i| s.accommodation.set(i, a[i]));
-        }
+        let given = Given {
+            tau: inputs.tau.is_some(),
+            accommodation: inputs.accommodation.is_some(),
+        };
+        self.step_given(k, given, stop)
+    }
+
+    /// The columns a call's inputs are written in, for
+    /// [`Fleet::step_given`] (a caller with its own input arrays writes
+    /// them there in one pass, instead of [`Fleet::step`]'s copy).
+    pub fn inputs(&self) -> &InputColumns {
+        &self.shared.inputs
+    }
+
+    /// [`Fleet::step`] with the inputs `given` already written in
+    /// [`Fleet::inputs`].
+    pub fn step_given(&self, k: u64, given: Given, mut stop: impl FnMut() -> bool) -> Result<bool> {
+        let s = &*self.shared;
+        let n = self.len();
         // Chunks of about a million dig-steps (~0.1 s on one core).
         let chunk = ((1u64 << 20) / n as u64).max(1);
         let mut left = k;
         let mut first = true;
         while left > 0 {
             let c = left.min(chunk);
-            self.call(
-                c,
-                first && inputs.tau.is_some(),
-                first && inputs.accommodation.is_some(),
-            );
+            self.call(c, first && given.tau, first && given.accommodation);
             first = false;
             left -= c;
             if s.panicked.load(Ordering::Acquire) {
@@ -796,7 +1046,7 @@ impl Fleet {
             call.k = k;
             call.tau = tau;
             call.accommodation = accommodation;
-            s.left.store(s.groups.len(), Ordering::Release);
+            s.left.store(s.blocks.len(), Ordering::Release);
             for (next, first) in s.next.iter().zip(&s.shares) {
                 next.store(call.generation << 32 | *first as u64, Ordering::Release);
             }
@@ -820,29 +1070,31 @@ impl Fleet {
     /// Lane `i`'s simulator as it stands and its failure.
     pub fn state(&self, i: usize) -> (Simulator, Option<Error>) {
         let (g, j) = self.place[i];
-        self.shared.lock(g).current(j)
+        self.shared.group(g, |g| g.current(j))
     }
 
     /// Puts lane `i` in the state of `sim` (a simulator of its scenario)
     /// with `failure`.
     pub fn set_state(&self, i: usize, sim: Simulator, failure: Option<Error>) {
         let (g, j) = self.place[i];
-        let mut g = self.shared.lock(g);
-        *g.slots[j].sim = sim;
-        g.slots[j].failure = failure;
-        g.place(j, &self.shared.views);
+        let views = &self.shared.views;
+        self.shared.group(g, |g| {
+            *g.slots[j].sim = sim;
+            g.slots[j].failure = failure;
+            g.place(j, views);
+        });
     }
 
     /// Lane `i`'s failure, if it failed.
     pub fn failure(&self, i: usize) -> Option<Error> {
         let (g, j) = self.place[i];
-        self.shared.lock(g).slots[j].failure.clone()
+        self.shared.group(g, |g| g.slots[j].failure.clone())
     }
 
     /// Lane `i`'s metrics so far.
     pub fn metrics(&self, i: usize) -> Metrics {
         let (g, j) = self.place[i];
-        self.shared.lock(g).metrics(j)
+        self.shared.group(g, |g| g.metrics(j))
     }
 }
 

@@ -5,17 +5,20 @@
 //! Arrays handed out are views of the fleet's own columns (numpy reads them
 //! through `__array_interface__`; the pointer is an integer, and the view's
 //! `base` keeps the columns alive). Arrays taken in (`tau`, `accommodation`)
-//! are read in place through theirs: the one `unsafe` block of the crate.
+//! are read in place through theirs: the crate's `unsafe` code, two
+//! blocks in `lane_array` (a C-contiguous array read as a slice, any other
+//! element by element).
 
 use crate::convert::{floats, integer, short_repr, type_name};
 use crate::errors::{nopanic, param_err, to_py};
 use crate::scenario::{PyScenario, scenario_arg};
 use crate::sim::{Live, PySimulatorState, apply_controller};
-use excav_core::fleet::{Fleet, Inputs, Status, Views};
+use excav_core::fleet::{F64s, Fleet, Given, Status, View};
 use excav_core::sweep::{Lanes, SweepSpec, Vary, check_vary};
 use excav_core::{ControllerKind, Error, Metrics, Scenario, Simulator};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 
 /// numpy type strings, native-endian.
@@ -35,32 +38,29 @@ const U4: &str = if cfg!(target_endian = "little") {
     ">u4"
 };
 
-/// The address of a view's first value (its columns are contiguous).
-type Column = fn(&Views) -> usize;
+/// An array of a batch (VIEWS): name, the fleet's view (None: the status,
+/// always current), columns (1: shape (n,)), type string and item size
+/// (bytes).
+type ViewSpec = (&'static str, Option<View>, usize, &'static str, usize);
 
-/// The arrays of a batch: name, columns (1: shape (n,)), type string, item
-/// size (bytes) and where its values are.
-const VIEWS: [(&str, usize, &str, usize, Column); 16] = [
-    ("t", 1, F8, 8, |v| v.t.as_ptr() as usize),
-    ("step", 1, U8, 8, |v| v.step.as_ptr() as usize),
-    ("q", 3, F8, 8, |v| v.q.as_ptr() as usize),
-    ("qd", 3, F8, 8, |v| v.qd.as_ptr() as usize),
-    ("tau", 3, F8, 8, |v| v.tau.as_ptr() as usize),
-    ("tip", 2, F8, 8, |v| v.tip.as_ptr() as usize),
-    ("tip_des", 2, F8, 8, |v| v.tip_des.as_ptr() as usize),
-    ("tip_cmd", 2, F8, 8, |v| v.tip_cmd.as_ptr() as usize),
-    ("force", 2, F8, 8, |v| v.force.as_ptr() as usize),
-    ("force_sensor", 2, F8, 8, |v| {
-        v.force_sensor.as_ptr() as usize
-    }),
-    ("setpoint", 2, F8, 8, |v| v.setpoint.as_ptr() as usize),
-    ("accommodation", 2, F8, 8, |v| {
-        v.accommodation.as_ptr() as usize
-    }),
-    ("depth_err", 1, F8, 8, |v| v.depth_err.as_ptr() as usize),
-    ("in_soil", 1, "|b1", 1, |v| v.in_soil.as_ptr() as usize),
-    ("failures", 1, U4, 4, |v| v.failures.as_ptr() as usize),
-    ("status", 1, "|u1", 1, |v| v.status.as_ptr() as usize),
+/// The arrays of a batch.
+const VIEWS: [ViewSpec; 16] = [
+    ("t", Some(View::T), 1, F8, 8),
+    ("step", Some(View::Step), 1, U8, 8),
+    ("q", Some(View::Q), 3, F8, 8),
+    ("qd", Some(View::Qd), 3, F8, 8),
+    ("tau", Some(View::Tau), 3, F8, 8),
+    ("tip", Some(View::Tip), 2, F8, 8),
+    ("tip_des", Some(View::TipDes), 2, F8, 8),
+    ("tip_cmd", Some(View::TipCmd), 2, F8, 8),
+    ("force", Some(View::Force), 2, F8, 8),
+    ("force_sensor", Some(View::ForceSensor), 2, F8, 8),
+    ("setpoint", Some(View::Setpoint), 2, F8, 8),
+    ("accommodation", Some(View::Accommodation), 2, F8, 8),
+    ("depth_err", Some(View::DepthErr), 1, F8, 8),
+    ("in_soil", Some(View::InSoil), 1, "|b1", 1),
+    ("failures", Some(View::Failures), 1, U4, 4),
+    ("status", None, 1, "|u1", 1),
 ];
 
 /// One array over a batch's columns, as numpy reads it.
@@ -103,9 +103,6 @@ struct Inner {
     scenarios: Vec<Scenario>,
     /// Each lane at step 0 (for `reset`).
     initial: Vec<Simulator>,
-    /// Reused input buffers, lane-major.
-    tau: Vec<f64>,
-    accommodation: Vec<f64>,
 }
 
 /// A key and its value for each lane.
@@ -156,6 +153,8 @@ pub struct PyBatch {
     n: usize,
     lanes: Lanes,
     views: Vec<Py<PyAny>>,
+    /// Whether VIEWS[i] has been asked for (its view is kept current since).
+    kept: [AtomicBool; 16],
 }
 
 /// An integer argument in `lo..=hi`.
@@ -214,14 +213,16 @@ fn lane_list(arg: Option<&Bound<'_, PyAny>>, n: usize) -> PyResult<(Vec<usize>, 
     Ok((out, false))
 }
 
-/// An `(n, cols)` input of finite floats, lane-major: a float64 array
-/// (read in place) or nested sequences.
-fn lane_array(
-    arg: &Bound<'_, PyAny>,
+/// An `(n, cols)` input of finite floats into `out`, lane-major (value
+/// `k * n + i` is component k of lane i): a float64 array (read in place)
+/// or nested sequences. On an error `out` holds some of the values (a
+/// call's input columns are read only by a call told they are given).
+fn lane_array<'py>(
+    arg: &Bound<'py, PyAny>,
     what: &str,
     n: usize,
     cols: usize,
-    out: &mut Vec<f64>,
+    out: &F64s,
 ) -> PyResult<()> {
     let py = arg.py();
     let shape_err = |got: &str| {
@@ -231,17 +232,15 @@ fn lane_array(
             &format!("{what}: expected shape ({n}, {cols}) (one row per lane), got {got}"),
         )
     };
-    out.clear();
-    out.resize(n * cols, 0.0);
+    let put = |i: usize, k: usize, v: f64| out.set(k * n + i, v);
     if let Ok(ai) = arg.getattr(pyo3::intern!(py, "__array_interface__")) {
         let ai = ai
             .cast_into::<PyDict>()
             .map_err(|_| shape_err("an object with a bad __array_interface__"))?;
-        let get = |k: &str| ai.get_item(k).ok().flatten();
-        let typestr: String = get("typestr")
-            .and_then(|t| t.extract().ok())
-            .unwrap_or_default();
-        if typestr != F8 {
+        let get = |k: &Bound<'py, PyString>| ai.get_item(k).ok().flatten();
+        let typestr = get(pyo3::intern!(py, "typestr"));
+        if !typestr.as_ref().is_some_and(|t| t.eq(F8).unwrap_or(false)) {
+            let typestr: String = typestr.and_then(|t| t.extract().ok()).unwrap_or_default();
             return Err(param_err(
                 py,
                 Some(what),
@@ -252,34 +251,55 @@ fn lane_array(
                 ),
             ));
         }
-        let shape: Vec<usize> = get("shape")
-            .and_then(|s| s.extract().ok())
-            .unwrap_or_default();
-        if shape != [n, cols] {
-            return Err(shape_err(&format!("{shape:?}")));
+        let shape: Option<(usize, usize)> =
+            get(pyo3::intern!(py, "shape")).and_then(|s| s.extract().ok());
+        match shape {
+            Some(sh) if sh == (n, cols) => {}
+            _ => {
+                let shape: Vec<usize> = get(pyo3::intern!(py, "shape"))
+                    .and_then(|s| s.extract().ok())
+                    .unwrap_or_default();
+                return Err(shape_err(&format!("{shape:?}")));
+            }
         }
-        let (ptr, _ro): (usize, bool) = get("data")
+        let (ptr, _ro): (usize, bool) = get(pyo3::intern!(py, "data"))
             .and_then(|d| d.extract().ok())
             .ok_or_else(|| shape_err("an array without a data pointer"))?;
-        let strides: Option<Vec<isize>> = get("strides").and_then(|s| s.extract().ok());
-        let (s0, s1) = match strides.as_deref() {
-            Some([a, b]) => (*a, *b),
-            _ => ((cols * 8) as isize, 8),
+        let strides = get(pyo3::intern!(py, "strides")).filter(|s| !s.is_none());
+        let (s0, s1): (isize, isize) = match strides {
+            Some(s) => s
+                .extract()
+                .map_err(|_| shape_err("an array with bad strides"))?,
+            None => ((cols * 8) as isize, 8),
         };
-        if get("mask").is_some_and(|m| !m.is_none()) || ptr == 0 {
+        if get(pyo3::intern!(py, "mask")).is_some_and(|m| !m.is_none()) || ptr == 0 {
             return Err(shape_err("a masked or empty array"));
         }
-        for i in 0..n {
+        if s0 == (cols * 8) as isize && s1 == 8 && ptr % 8 == 0 {
+            #[allow(unsafe_code)]
+            // SAFETY: `arg` is alive (borrowed for this call, with the GIL
+            // held, so no Python code runs and frees, resizes or writes it)
+            // and its array interface says it holds shape (n, cols) of f64
+            // at `ptr`, C-contiguous (the strides checked above): n * cols
+            // values, aligned (checked above).
+            let values = unsafe { std::slice::from_raw_parts(ptr as *const f64, n * cols) };
             for k in 0..cols {
-                let at = ptr as isize + i as isize * s0 + k as isize * s1;
-                #[allow(unsafe_code)]
-                // SAFETY: `arg` is alive (borrowed for this call, with the
-                // GIL held, so no Python code runs and frees or resizes it)
-                // and its array interface says it holds shape (n, cols) of
-                // f64 at `ptr` with these byte strides: `at` is element
-                // (i, k), inside that buffer. It may be unaligned.
-                let v = unsafe { (at as *const f64).read_unaligned() };
-                out[k * n + i] = v;
+                for (i, row) in values.chunks_exact(cols).enumerate() {
+                    put(i, k, row[k]);
+                }
+            }
+        } else {
+            // Column by column: each column of `out` is written in order.
+            for k in 0..cols {
+                let column = ptr as isize + k as isize * s1;
+                for i in 0..n {
+                    let at = column + i as isize * s0;
+                    #[allow(unsafe_code)]
+                    // SAFETY: as above; `at` is element (i, k), inside the
+                    // buffer by its shape and strides. It may be unaligned.
+                    let v = unsafe { (at as *const f64).read_unaligned() };
+                    put(i, k, v);
+                }
             }
         }
     } else {
@@ -298,18 +318,22 @@ fn lane_array(
                     v.len()
                 )));
             }
-            for k in 0..cols {
-                out[k * n + i] = v[k];
+            for (k, &v) in v.iter().enumerate() {
+                put(i, k, v);
             }
         }
     }
-    if let Some(j) = out.iter().position(|v| !v.is_finite()) {
+    // A second pass, branch-free until a value that is not finite is there.
+    if !(0..n * cols).fold(true, |ok, j| ok & out.get(j).is_finite()) {
+        let j = (0..n * cols)
+            .find(|&j| !out.get(j).is_finite())
+            .expect("a value that is not finite");
         return Err(param_err(
             py,
             Some(what),
             &format!(
                 "{what}: expected finite numbers, got {} at lane {}",
-                out[j],
+                out.get(j),
                 j % n
             ),
         ));
@@ -420,8 +444,8 @@ impl PyBatch {
         let owner = fleet.views_owner();
         VIEWS
             .iter()
-            .map(|&(_, cols, typestr, itemsize, column)| {
-                let ptr = column(v);
+            .map(|&(_, view, cols, typestr, itemsize)| {
+                let ptr = view.map_or_else(|| v.status_address(), |view| v.address(view));
                 let view = BatchView {
                     _owner: owner.clone(),
                     ptr,
@@ -435,12 +459,20 @@ impl PyBatch {
             .collect()
     }
 
-    fn view(&self, py: Python<'_>, name: &str) -> Py<PyAny> {
+    /// The array `name` of VIEWS. The fleet keeps a view current from the
+    /// first time it is asked for (a batch pays only for the views read).
+    fn view(&self, py: Python<'_>, name: &str) -> PyResult<Py<PyAny>> {
         let i = VIEWS
             .iter()
             .position(|v| v.0 == name)
             .expect("a view of VIEWS");
-        self.views[i].clone_ref(py)
+        if let Some(v) = VIEWS[i].1
+            && !self.kept[i].load(Ordering::Relaxed)
+        {
+            self.inner()?.fleet.keep_views(&[v]);
+            self.kept[i].store(true, Ordering::Relaxed);
+        }
+        Ok(self.views[i].clone_ref(py))
     }
 
     /// The state objects of `lanes`.
@@ -527,18 +559,18 @@ impl PyBatch {
         let fleet = nopanic(py, || Fleet::new(sims, lanes.width, lanes.isa, threads))?
             .map_err(|e| to_py(py, e))?;
         let views = Self::make_views(py, &fleet)?;
+        fleet.keep_no_views();
         Ok(PyBatch {
             inner: Mutex::new(Inner {
                 fleet,
                 scenarios,
                 initial,
-                tau: Vec::new(),
-                accommodation: Vec::new(),
             }),
             draw,
             n,
             lanes,
             views,
+            kept: Default::default(),
         })
     }
 
@@ -577,10 +609,10 @@ impl PyBatch {
                 ));
             }
             Some(t) => {
-                lane_array(t, "tau", self.n, 3, &mut inner.tau)?;
-                Some(&inner.tau[..])
+                lane_array(t, "tau", self.n, 3, &inner.fleet.inputs().tau)?;
+                true
             }
-            None => None,
+            None => false,
         };
         let accommodation = match accommodation.filter(|a| !a.is_none()) {
             Some(_) if external => {
@@ -592,16 +624,17 @@ impl PyBatch {
                 ));
             }
             Some(a) => {
-                lane_array(a, "accommodation", self.n, 2, &mut inner.accommodation)?;
-                Some(&inner.accommodation[..])
+                let column = &inner.fleet.inputs().accommodation;
+                lane_array(a, "accommodation", self.n, 2, column)?;
+                true
             }
-            None => None,
+            None => false,
         };
-        let inputs = Inputs { tau, accommodation };
+        let given = Given { tau, accommodation };
         let fleet = &inner.fleet;
         let mut interrupt = None;
         let stepped = nopanic(py, || {
-            fleet.step(k, &inputs, || {
+            fleet.step_given(k, given, || {
                 Python::attach(|py| match py.check_signals() {
                     Ok(()) => false,
                     Err(e) => {
@@ -901,82 +934,82 @@ impl PyBatch {
 
     /// Time now, s (n,).
     #[getter]
-    fn t(&self, py: Python<'_>) -> Py<PyAny> {
+    fn t(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         self.view(py, "t")
     }
     /// Control steps taken (n,).
     #[getter]
-    fn step_index(&self, py: Python<'_>) -> Py<PyAny> {
+    fn step_index(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         self.view(py, "step")
     }
     /// Joint angles, rad (n, 3).
     #[getter]
-    fn q(&self, py: Python<'_>) -> Py<PyAny> {
+    fn q(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         self.view(py, "q")
     }
     /// Joint rates, rad/s (n, 3).
     #[getter]
-    fn qd(&self, py: Python<'_>) -> Py<PyAny> {
+    fn qd(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         self.view(py, "qd")
     }
     /// Torque held over the coming period, N·m (n, 3).
     #[getter]
-    fn tau(&self, py: Python<'_>) -> Py<PyAny> {
+    fn tau(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         self.view(py, "tau")
     }
     /// Bucket tip, m (n, 2).
     #[getter]
-    fn tip(&self, py: Python<'_>) -> Py<PyAny> {
+    fn tip(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         self.view(py, "tip")
     }
     /// Desired tip, m (n, 2).
     #[getter]
-    fn tip_des(&self, py: Python<'_>) -> Py<PyAny> {
+    fn tip_des(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         self.view(py, "tip_des")
     }
     /// Commanded tip x_d − x_f, m (n, 2).
     #[getter]
-    fn tip_cmd(&self, py: Python<'_>) -> Py<PyAny> {
+    fn tip_cmd(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         self.view(py, "tip_cmd")
     }
     /// Measured tip force F_c (bucket on soil), N (n, 2).
     #[getter]
-    fn force(&self, py: Python<'_>) -> Py<PyAny> {
+    fn force(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         self.view(py, "force")
     }
     /// The force sensor's reading of F_c, N (n, 2).
     #[getter]
-    fn force_sensor(&self, py: Python<'_>) -> Py<PyAny> {
+    fn force_sensor(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         self.view(py, "force_sensor")
     }
     /// Soil set point ρ_env, m (n, 2).
     #[getter]
-    fn setpoint(&self, py: Python<'_>) -> Py<PyAny> {
+    fn setpoint(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         self.view(py, "setpoint")
     }
     /// Accommodation (x_f, y_f), outside offset included, m (n, 2).
     #[getter]
-    fn accommodation(&self, py: Python<'_>) -> Py<PyAny> {
+    fn accommodation(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         self.view(py, "accommodation")
     }
     /// Depth error y_tip − y_des, m (n,).
     #[getter]
-    fn depth_err(&self, py: Python<'_>) -> Py<PyAny> {
+    fn depth_err(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         self.view(py, "depth_err")
     }
     /// Whether the tip is in soil (n,).
     #[getter]
-    fn in_soil(&self, py: Python<'_>) -> Py<PyAny> {
+    fn in_soil(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         self.view(py, "in_soil")
     }
     /// Soil failures so far (n,).
     #[getter]
-    fn failures(&self, py: Python<'_>) -> Py<PyAny> {
+    fn failures(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         self.view(py, "failures")
     }
     /// Each lane's state: `Batch.RUNNING`, `DONE` or `FAILED` (n,).
     #[getter]
-    fn status(&self, py: Python<'_>) -> Py<PyAny> {
+    fn status(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         self.view(py, "status")
     }
 
