@@ -185,6 +185,31 @@ def test_parse_errors_name_the_line_and_files_name_the_path(tmp_path):
         excav.Scenario.builtin("paper-sideways")
 
 
+def test_a_scenario_that_is_neither_built_in_nor_a_file_is_a_parameter_error(tmp_path):
+    calls = (
+        lambda s: excav.Simulator(s),
+        lambda s: excav.simulate(s),
+        lambda s: excav.sweep(s, samples=2),
+        lambda s: excav.Batch(s, 2),
+    )
+    for call in calls:
+        with pytest.raises(excav.ParameterError) as ei:
+            call("paper-movin")
+        assert ei.value.key == "scenario"
+        assert 'did you mean "paper-moving"' in str(ei.value), str(ei.value)
+        missing = tmp_path / "dig.txt"
+        with pytest.raises(excav.ParameterError) as ei:
+            call(str(missing))
+        assert ei.value.key == "scenario" and "there is no file" in str(ei.value)
+        assert "did you mean" not in str(ei.value)
+    # A file that is there but does not parse is still a file's error.
+    bad = tmp_path / "bad.txt"
+    bad.write_text("soil.k_x = soft\n")
+    with pytest.raises(excav.ExcavError) as ei:
+        excav.Simulator(str(bad))
+    assert str(bad) in str(ei.value) and "no file" not in str(ei.value)
+
+
 def test_bad_arguments_raise_parameter_errors(short):
     with pytest.raises(excav.ParameterError, match="controller"):
         excav.simulate(short, controller="fuzzy")

@@ -2,7 +2,7 @@
 
 use crate::convert::{floats, short_repr, type_name};
 use crate::errors::{detached, param_err, to_py};
-use excav_core::scenario::{BUILTINS, KEYS, lookup};
+use excav_core::scenario::{BUILTINS, KEYS, levenshtein, lookup};
 use excav_core::{Error, Scenario};
 use pyo3::IntoPyObjectExt;
 use pyo3::exceptions::PyTypeError;
@@ -30,6 +30,22 @@ pub fn scenario_arg(arg: &Bound<'_, PyAny>) -> PyResult<Scenario> {
         return detached(py, || Scenario::builtin(&name));
     }
     match arg.extract::<PathBuf>() {
+        Ok(path) if !path.exists() => {
+            // Neither a built-in nor a file: name the nearest built-in.
+            let name = path.display().to_string();
+            let near = BUILTINS
+                .iter()
+                .map(|b| (levenshtein(&name, b.0), b.0))
+                .min()
+                .filter(|&(d, _)| d <= 3)
+                .map(|(_, b)| format!("; did you mean {b:?}?"))
+                .unwrap_or_default();
+            let allowed = format!(
+                "a built-in name ({}) or a scenario file (there is no file {name:?}{near})",
+                BUILTINS.map(|b| b.0).join(", ")
+            );
+            Err(to_py(py, Error::invalid("scenario", &name, &allowed)))
+        }
         Ok(path) => detached(py, move || Scenario::from_file(&path)),
         Err(_) => Err(PyTypeError::new_err(format!(
             "scenario: expected an excav.Scenario, a built-in name ({}) or a scenario file path, got {}",
