@@ -26,7 +26,7 @@ use crate::control::pd::{command_errors, pd_torque};
 use crate::control::trajectory::trench_point;
 use crate::control::{AnyController, ControllerKind, with_offset};
 use crate::error::{Error, Result};
-use crate::lanes::{Isa, LaneKernel, Lanes, Mask, Real, dispatch, each, rare};
+use crate::lanes::{Isa, LaneKernel, LaneMask, Lanes, Mask, Real, dispatch, each, rare};
 use crate::sim::{
     DIVERGED_JOINT_RATE, HeldTorque, Metrics, MetricsAcc, PlantPoint, Simulator, StepRecord,
     TRIG_REFRESH, mass_change_impact, plant_substep,
@@ -446,7 +446,7 @@ impl<const W: usize> Batch<W> {
 
     /// The lanes `running` (a bit a lane) as a mask.
     fn lanes_of(running: u32) -> <Lanes<W> as Real>::Mask {
-        Lanes::<W>::from_fn(|j| f64::from(running >> j & 1)).gt(Lanes::splat(0.0))
+        LaneMask::from_bools(std::array::from_fn(|j| running >> j & 1 != 0))
     }
 
     /// The `external` torques of the lanes `running` (a bit a lane; N·m,
