@@ -74,6 +74,7 @@ fn start_desired(arm: &Arm) -> Desired {
         tip: Vector2::new(1.0, -0.15),
         tip_vel: Vector2::zeros(),
         bucket_angle: phi,
+        bucket_rate: 0.0,
         bucket_sin_cos: phi.sin_cos(),
         q: arm.ik(1.0, -0.15, phi, Elbow::Up).unwrap(),
         ik: arm

@@ -10,7 +10,12 @@ use excav::{ControllerKind, Scenario, Simulator};
 fn scenario(name: &str, controller: ControllerKind, sets: &[(&str, &str)]) -> Scenario {
     let mut sc = Scenario::builtin(name).unwrap();
     sc.controller = controller;
-    sc.set("path.duration", "4").unwrap();
+    if sc.path.kind == excav::PathKind::Trench {
+        sc.set("path.duration", "4").unwrap();
+    } else {
+        // A waypoint path is shortened by its time scale (56 s to 5.6 s).
+        sc.set("path.time_scale", "0.1").unwrap();
+    }
     sc.set("path.hold", "1").unwrap();
     for (k, v) in sets {
         sc.set(k, v).unwrap();

@@ -765,3 +765,46 @@ def test_plots_without_matplotlib_say_how_to_install_it(short, monkeypatch):
     monkeypatch.setitem(sys.modules, "matplotlib.pyplot", None)
     with pytest.raises(ImportError, match="pip install"):
         excav.plot.tip_path(run)
+
+
+# --------------------------------------------------------------------------- paths
+
+
+def test_paths_beyond_the_trench(tmp_path, monkeypatch):
+    # The dig cycle: the new columns and metrics, the desired bucket turning.
+    run = excav.simulate(excav.Scenario.builtin("dig-cycle").with_({"path.time_scale": 0.1}),
+                         controller="pd", every=10)
+    for c in ("bucket_des", "normal_err", "lag"):
+        assert c in excav.COLUMNS and len(run[c]) == len(run["t_s"])
+    assert min(run["bucket_des"]) < -3.5 < -1.8 < max(run["bucket_des"])  # -205 deg, -100 deg
+    assert {"max_normal_err", "rms_normal_err", "max_lag", "rms_lag"} <= set(excav.METRICS)
+    assert 0.0 < run.metrics["max_normal_err"] < 0.5  # 10x the speed: far behind
+    # On the trench the normal error is the depth error, to the bit.
+    trench = excav.simulate(_short_trench(), controller="pd")
+    assert trench.metrics["max_normal_err"] == trench.metrics["max_depth_err"]
+    # A path file, relative to the working directory when set from Python...
+    (tmp_path / "p.csv").write_text("t,x,y,phi_deg\n0,1.0,-0.1,-95\n4,0.9,-0.12,-100\n8,0.8,-0.1,-100\n")
+    monkeypatch.chdir(tmp_path)
+    sc = excav.Scenario.builtin("paper-moving").with_(
+        {"path.kind": "file", "path.file": "p.csv", "path.hold": 0.5})
+    r = excav.simulate(sc, controller="pd", every=100)
+    assert r.status == "ok" and r["t_s"][-1] == 8.5
+    # ... and relative to the scenario file when read from one.
+    sub = tmp_path / "sub"
+    sub.mkdir()
+    (sub / "p.csv").write_text((tmp_path / "p.csv").read_text())
+    (sub / "s.scn").write_text("path.kind = file\npath.file = p.csv\n")
+    monkeypatch.chdir("/")
+    assert excav.Scenario.from_file(sub / "s.scn").get("path.file") == str(sub / "p.csv")
+    # A malformed file: the file and line.
+    (tmp_path / "bad.csv").write_text("t,x,y,phi_deg\n0,1,-0.1,-90\n0,1,-0.1,-90\n")
+    with pytest.raises(excav.ParameterError, match=r"bad.csv:3: .*rise strictly"):
+        excav.simulate(sc.with_({"path.file": str(tmp_path / "bad.csv")}))
+    # A trench key on a waypoint path names the key.
+    with pytest.raises(excav.ParameterError) as e:
+        excav.simulate(excav.Scenario.builtin("dig-cycle").with_({"path.depth": 0.2}))
+    assert e.value.key == "path.depth"
+
+
+def _short_trench() -> excav.Scenario:
+    return excav.Scenario.builtin("paper-moving").with_({"path.duration": 3, "path.hold": 0.5})

@@ -159,6 +159,21 @@ def test_lanes_are_simulators_to_the_bit_with_accommodation(controller):
             assert got["status"][i] == m["status"]
 
 
+def test_dig_cycle_lanes_are_simulators_to_the_bit():
+    # The dig cycle's waypoint path, its offset drawn per lane: lanes on the
+    # scalar path (the lane kernel covers the one-pass trench), stepped by
+    # the batch as Simulators are.
+    sc = excav.Scenario.builtin("dig-cycle").with_({"path.time_scale": 0.05})
+    b = excav.Batch(sc, 5, vary={"path.offset_y": np.linspace(-0.02, 0.02, 5)},
+                    controller="adaptive", seed=2)
+    sims = _simulators(b)
+    _lockstep(b, sims, lambda rng: {}, [1, 5, 300, 1, 2000])
+    for i, sim in enumerate(sims):
+        for key in excav.METRICS:
+            assert _bits(b.metrics[key][i]) == _bits(sim.metrics[key]), f"lane {i}: {key}"
+    assert len(set(b.metrics["max_normal_err"])) == 5
+
+
 _PD = excav.Scenario.builtin("paper-moving")
 KP, KD = np.array(_PD.get("control.pd.kp")), np.array(_PD.get("control.pd.kd"))
 

@@ -266,7 +266,7 @@ def _messages(path: Path) -> tuple[list[tuple], dict[str, dict[str, str]]]:
     return msgs, meta
 
 
-BUILTINS = ["paper-moving", "paper-fixed", "layered-rock", "two-pass"]
+BUILTINS = ["paper-moving", "paper-fixed", "layered-rock", "two-pass", "dig-cycle"]
 
 
 @pytest.mark.parametrize("name", BUILTINS)

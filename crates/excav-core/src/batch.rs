@@ -14,16 +14,16 @@
 //! actuators with torque limits at most, and the `pd`, `compliance`,
 //! `adaptive` and `external` controllers without gravity compensation, with
 //! an accommodation from outside ([`lane_kernel_covers`]); everything else
-//! (layers, rock, random field, carving, FEE, multi-pass paths, sensor
-//! models, motor lag and joint friction, gravity compensation) runs through
-//! the scalar path.
+//! (layers, rock, random field, carving, FEE, multi-pass, waypoint and file
+//! paths, sensor models, motor lag and joint friction, gravity compensation)
+//! runs through the scalar path.
 
 use crate::actuator::saturate;
 use crate::arm::{Arm, ArmCoeffs, Trig};
 use crate::control::adaptive::{AdaptiveLaw, AdaptiveState};
 use crate::control::compliance::{accommodation, filter_step};
 use crate::control::pd::{command_errors, pd_torque};
-use crate::control::trajectory::trench_point;
+use crate::control::trajectory::{TRENCH_NORMAL, path_errors, trench_point, trench_tangent};
 use crate::control::{AnyController, ControllerKind, with_offset};
 use crate::error::{Error, Result};
 use crate::lanes::{Isa, LaneKernel, LaneMask, Lanes, Mask, Real, dispatch, each, rare};
@@ -47,7 +47,7 @@ pub fn lane_kernel_covers(sim: &Simulator) -> bool {
         && sim.soil.is_flat_homogeneous()
         && sim.cfg.actuator.is_lane_kernel()
         && sim.sensor.is_ideal()
-        && sim.path.passes <= 1
+        && sim.path.single_trench().is_some()
 }
 
 /// Where a batch takes its digs from and hands its results to.
@@ -361,11 +361,12 @@ impl<const W: usize> Batch<W> {
             },
         );
         set(&mut self.failures, f64::from(s.failures));
-        let p = &sim.path;
-        set2(&mut self.start, p.start.into());
-        set(&mut self.end_x, p.end_x);
-        set(&mut self.duration, p.duration);
-        set(&mut self.phi, p.bucket_angle);
+        if let Some(p) = sim.path.single_trench() {
+            set2(&mut self.start, p.start.into());
+            set(&mut self.end_x, p.end_x);
+            set(&mut self.duration, p.duration);
+            set(&mut self.phi, p.bucket_angle);
+        }
         set2(&mut self.phi_sc, [sim.phi_sc.0, sim.phi_sc.1]);
         let cfg = &sim.cfg;
         set(&mut self.elbow, cfg.elbow.sign());
@@ -518,7 +519,16 @@ impl<const W: usize> Batch<W> {
         // path point; a lane that failed out of reach keeps none).
         let p = sim.path.eval(sim.time());
         sim.desired.tip = Vector2::repeat(f64::NAN);
-        let _ = sim.update_desired(&p.pos, &p.vel);
+        let _ = sim.update_desired(&p);
+    }
+
+    /// The errors normal to and along the trench ([`path_errors`]) of the
+    /// tip now from the desired point `pos`, m.
+    #[inline(always)]
+    fn path_errors(&self, pos: &[Lanes<W>; 2]) -> (Lanes<W>, Lanes<W>) {
+        let up = TRENCH_NORMAL.map(Lanes::<W>::splat);
+        let u = trench_tangent(self.start[0], self.end_x);
+        path_errors(&self.point.tip, pos, &u, &up)
     }
 
     /// The metrics of lane `i` so far.
@@ -528,6 +538,7 @@ impl<const W: usize> Batch<W> {
 
     /// The record of lane `i`'s current step (as [`Simulator::record`]).
     pub fn record(&self, i: usize) -> StepRecord {
+        let (normal, lag) = self.path_errors(&self.r_tip_des);
         let v2 = |x: &[Lanes<W>; 2]| Vector2::new(x[0].lane(i), x[1].lane(i));
         let v3 = |x: &[Lanes<W>; 3]| Vector3::new(x[0].lane(i), x[1].lane(i), x[2].lane(i));
         let x = &self.x;
@@ -545,6 +556,9 @@ impl<const W: usize> Batch<W> {
             force_bk: v2(&self.r_force_bk),
             env: v2(&self.soil.env),
             depth_err: self.r_depth_err.lane(i),
+            bucket_des: self.phi.lane(i),
+            normal_err: normal.lane(i),
+            lag: lag.lane(i),
             in_soil: self.soil.in_soil.lane(i) > 0.0,
             failures: self.failures.lane(i) as u32,
             ..StepRecord::default()
@@ -829,10 +843,11 @@ impl<const W: usize> Batch<W> {
         });
         let tip = self.point.tip;
         let depth_err = tip[1] - pos[1];
+        let errors = self.path_errors(&pos);
         filter_step(self.m_decay, self.m_rate_gain, &mut self.m_fhat, &force);
         let in_path = t.le(self.path_end);
         self.acc
-            .observe(t, in_path, &pos, &tip, &self.m_fhat, &force, &xf);
+            .observe(t, in_path, &pos, &tip, errors, &self.m_fhat, &force, &xf);
         self.cmd = tau;
         self.r_tip_des = pos;
         self.r_tip_cmd = tip_cmd;

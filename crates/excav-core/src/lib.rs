@@ -37,6 +37,7 @@ pub mod integrate;
 pub mod lanes;
 pub mod os;
 pub mod paper;
+pub mod path_file;
 pub mod record;
 pub mod rng;
 pub mod scenario;
@@ -49,11 +50,11 @@ pub mod sweep;
 pub use arm::{Arm, ArmParams, Elbow};
 pub use control::{
     AnyController, Compliance, ComplianceParams, ControlOutput, Controller, ControllerKind,
-    LevelTrench, Pd, PdParams,
+    LevelTrench, Path, Pd, PdParams, Waypoints,
 };
 pub use error::{Error, Result};
 pub use integrate::{OdeSystem, Rk4};
-pub use scenario::{KEYS, Scenario, Sizing, Substeps};
+pub use scenario::{KEYS, PathKind, Scenario, Sizing, Substeps};
 pub use sim::{Metrics, Recorder, SimConfig, Simulator, StepRecord};
 pub use soil::{RatchetSoil, Setpoint, SoilEvent, SoilModel, SoilParams, Zelenin};
 

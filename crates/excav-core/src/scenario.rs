@@ -11,7 +11,7 @@ use crate::actuator::ActuatorParams;
 use crate::arm::{Arm, ArmParams, Elbow};
 use crate::control::{
     Adaptive, AdaptiveParams, AnyController, Compliance, ComplianceParams, ControllerKind,
-    LevelTrench, Pd, PdParams,
+    LevelTrench, Path, Pd, PdParams, Waypoints,
 };
 use crate::error::{Error, Result};
 use crate::sensor::SensorParams;
@@ -37,9 +37,27 @@ pub enum Substeps {
     Auto,
 }
 
-/// The desired path (a level trench) and its timing.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// What the desired path is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PathKind {
+    /// The level trench of `path.start_x` … `path.clearance`; the default.
+    Trench,
+    /// Through `path.waypoints`, stopping at each (minimum-jerk segments).
+    Waypoints,
+    /// Through the points of the CSV `path.file`, passing each.
+    File,
+}
+
+/// The points of a waypoint path as given: t s, x m, y m, φ deg, four
+/// numbers a point (empty: none).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PointList(pub Vec<f64>);
+
+/// The desired path (a level trench, or waypoints, or a file) and its timing.
+#[derive(Debug, Clone, PartialEq)]
 pub struct PathParams {
+    /// Kind of path; default trench (the keys below up to `clearance` are the trench's).
+    pub kind: PathKind,
     /// Start x of the tip, m; default 1.0 (the paper's start point).
     pub start_x: f64,
     /// End x of the tip, m; default 0.5 (not given by the paper).
@@ -60,6 +78,16 @@ pub struct PathParams {
     pub transfer: f64,
     /// Height of the transfers above the ground, m; default 0.05.
     pub clearance: f64,
+    /// The waypoints of kind `waypoints`.
+    pub waypoints: PointList,
+    /// The CSV of kind `file` (read from a scenario file: relative to it).
+    pub file: String,
+    /// Added to every x of a waypoint or file path, m; default 0.
+    pub offset_x: f64,
+    /// Added to every y of a waypoint or file path, m; default 0.
+    pub offset_y: f64,
+    /// Multiplies every time of a waypoint or file path; default 1.
+    pub time_scale: f64,
 }
 
 impl Default for PathParams {
@@ -75,6 +103,12 @@ impl Default for PathParams {
             passes: 1,
             transfer: 6.0,
             clearance: 0.05,
+            kind: PathKind::Trench,
+            waypoints: PointList::default(),
+            file: String::new(),
+            offset_x: 0.0,
+            offset_y: 0.0,
+            time_scale: 1.0,
         }
     }
 }
@@ -129,7 +163,7 @@ pub struct Scenario {
 }
 
 /// The built-in scenarios: name and one-line description.
-pub const BUILTINS: [(&str, &str); 4] = [
+pub const BUILTINS: [(&str, &str); 5] = [
     (
         "paper-moving",
         "the paper's level trench, moving set point (Table 3, moving columns; Figs. 13-18)",
@@ -146,6 +180,10 @@ pub const BUILTINS: [(&str, &str); 4] = [
         "two-pass",
         "a trench dug in two passes (7.5 cm, then 15 cm) into the surface the first pass carved",
     ),
+    (
+        "dig-cycle",
+        "a full dig cycle on waypoints: penetrate at an angle, drag, curl the bucket 90 deg, lift out",
+    ),
 ];
 
 /// The largest scenario text read from a file or stream, bytes (1 MiB: every
@@ -161,6 +199,14 @@ pub const MAX_PLANT_STEPS: f64 = 1e10;
 
 /// The most plant substeps per control period, fixed or found by `auto`.
 pub const MAX_SUBSTEPS: u32 = 100_000;
+
+/// The fastest desired joint rate a waypoint or file path may ask for, rad/s.
+pub const MAX_DESIRED_JOINT_RATE: f64 = 10.0;
+
+/// The largest change of a desired joint angle between two samples of a
+/// waypoint or file path's check, rad (45°): more is a jump between
+/// inverse-kinematics branches.
+pub const MAX_IK_JUMP: f64 = std::f64::consts::FRAC_PI_4;
 
 /// The longest trench, |`path.start_x` − `path.end_x`|, m: the soil is
 /// tabulated every 1 mm over the trench ± 1 m (a few arrays of 8-byte
@@ -274,6 +320,28 @@ impl Scenario {
         sc
     }
 
+    /// A full dig cycle through five waypoints (docs/paths.md), moving set
+    /// point: from rest above the ground, penetrate at an angle to 12 cm
+    /// deep (8 s), drag 35 cm towards the base (30 s), curl the bucket from
+    /// −115° to −205° while the tip rises 10 cm (10 s), lift out (8 s), hold
+    /// 4 s; the substeps found by `auto` (9).
+    pub fn dig_cycle() -> Self {
+        let mut sc = Self::paper_moving();
+        sc.path.kind = PathKind::Waypoints;
+        sc.path.waypoints = PointList(vec![
+            0.0, 1.20, 0.08, -100.0, //
+            8.0, 1.05, -0.12, -115.0, //
+            38.0, 0.70, -0.12, -115.0, //
+            48.0, 0.60, -0.02, -205.0, //
+            56.0, 0.60, 0.25, -205.0,
+        ]);
+        sc.path.hold = 4.0;
+        // The curled bucket's tip is light along y (down to about 0.2 kg
+        // against the soil's B and K): 1 ms plant steps are not stable there.
+        sc.sim.substeps = Substeps::Auto;
+        sc
+    }
+
     /// A built-in scenario by name (see [`BUILTINS`]).
     pub fn builtin(name: &str) -> Result<Self> {
         match name {
@@ -281,6 +349,7 @@ impl Scenario {
             "paper-fixed" => Ok(Self::paper_fixed()),
             "layered-rock" => Ok(Self::layered_rock()),
             "two-pass" => Ok(Self::two_pass()),
+            "dig-cycle" => Ok(Self::dig_cycle()),
             _ => Err(Error::invalid(
                 "scenario",
                 name,
@@ -416,7 +485,25 @@ impl Scenario {
             message: e.to_string(),
         })?;
         let text = Self::read_text(file, &name)?;
-        Self::from_text(&text, &name)
+        let mut sc = Self::from_text(&text, &name)?;
+        sc.resolve_files(path);
+        Ok(sc)
+    }
+
+    /// Makes the files this scenario names (`path.file`) relative to the
+    /// scenario file at `scenario_file`, as read from it: a relative name
+    /// becomes that file's directory joined with it, made absolute (so the
+    /// scenario's text, written elsewhere, still finds it).
+    pub fn resolve_files(&mut self, scenario_file: &std::path::Path) {
+        let f = std::path::Path::new(&self.path.file);
+        if !self.path.file.is_empty() && f.is_relative() {
+            let dir = scenario_file.parent().unwrap_or(std::path::Path::new(""));
+            let joined = dir.join(f);
+            self.path.file = std::path::absolute(&joined)
+                .unwrap_or(joined)
+                .display()
+                .to_string();
+        }
     }
 
     /// Every parameter as `key = value` lines with units in comments; reads back
@@ -502,6 +589,7 @@ impl Scenario {
             ));
         }
         let d = Scenario::paper_moving();
+        self.check_path_kind()?;
         let span = (self.path.start_x - self.path.end_x).abs();
         if !(span <= MAX_TRENCH_M) {
             let key = culprit(&[
@@ -627,19 +715,30 @@ impl Scenario {
             return Ok(());
         }
         let n = f64::from(p.passes);
+        let moving = total - p.hold;
+        let shape = match p.kind {
+            PathKind::Trench => "path.duration",
+            _ if p.time_scale != 1.0 => "path.time_scale",
+            PathKind::Waypoints => "path.waypoints",
+            PathKind::File => "path.file",
+        };
+        let shaped = if p.kind == PathKind::Trench {
+            p.duration * n
+        } else {
+            moving
+        };
         let mut cands = vec![
             ("sim.dt", 1.0 / dt, 1.0 / d.sim.dt),
-            ("path.duration", p.duration * n, d.path.duration),
+            (shape, shaped, d.path.duration),
             ("path.hold", p.hold, d.path.hold),
             ("sim.substeps", sub, 1.0),
         ];
-        if p.passes > 1 {
+        if p.passes > 1 && p.kind == PathKind::Trench {
             cands.push(("path.transfer", p.transfer * (n - 1.0), d.path.transfer));
         }
         let key = culprit(&cands);
         // The largest run length the bound allows at this dt and substeps.
         let t_max = MAX_PLANT_STEPS * dt / sub;
-        let moving = self.trench().moving_time();
         let limit = match key {
             "sim.dt" => Some(format!(">= {} s", round_up(total * sub / MAX_PLANT_STEPS))),
             "sim.substeps" => {
@@ -655,6 +754,11 @@ impl Scenario {
                 let v = round_down(t_max - moving);
                 (v >= 0.0).then(|| format!("at most {v} s"))
             }
+            "path.time_scale" => {
+                let v = round_down(p.time_scale * (t_max - p.hold) / moving);
+                (v > 0.0).then(|| format!("at most {v}"))
+            }
+            "path.waypoints" | "path.file" => None,
             _ => {
                 let v = round_down((t_max - n * p.duration - p.hold) / (n - 1.0));
                 (v >= 0.0).then(|| format!("at most {v} s"))
@@ -692,9 +796,180 @@ impl Scenario {
         }
     }
 
-    /// Length of the run: the moving path plus the hold, s.
+    /// The desired path in the simulator's form, of any kind (a path file
+    /// is read once per process, [`crate::path_file::load`]).
+    pub fn desired_path(&self) -> Result<Path> {
+        let p = &self.path;
+        let moved = |points| Path::Waypoints {
+            points,
+            offset: Vector2::new(p.offset_x, p.offset_y),
+            time_scale: p.time_scale,
+        };
+        match p.kind {
+            PathKind::Trench => Ok(Path::Trench(self.trench())),
+            PathKind::Waypoints => {
+                let pts = self.waypoint_points()?;
+                let w = Waypoints::stopping(&pts).ok_or_else(|| {
+                    Error::invalid(
+                        "path.waypoints",
+                        p.waypoints.text(),
+                        "at least 2 points with times rising strictly",
+                    )
+                })?;
+                Ok(moved(std::sync::Arc::new(w)))
+            }
+            PathKind::File => {
+                if p.file.is_empty() {
+                    return Err(Error::invalid(
+                        "path.file",
+                        "none",
+                        "the CSV of the path (t, x, y, phi_deg) with path.kind = file",
+                    ));
+                }
+                Ok(moved(crate::path_file::load(std::path::Path::new(
+                    &p.file,
+                ))?))
+            }
+        }
+    }
+
+    /// The points of `path.waypoints` as (t s, x m, y m, φ rad), checked:
+    /// four numbers a point, at least two points, times from 0 rising
+    /// strictly, and the segments' peak speeds (1.875 × their mean, the
+    /// minimum-jerk law's) within [`crate::path_file::MAX_TIP_SPEED`] and
+    /// [`crate::path_file::MAX_BUCKET_RATE`].
+    fn waypoint_points(&self) -> Result<Vec<[f64; 4]>> {
+        use crate::path_file::{MAX_BUCKET_RATE, MAX_TIP_SPEED};
+        let v = &self.path.waypoints.0;
+        let bad = |why: String| Error::invalid("path.waypoints", self.path.waypoints.text(), &why);
+        if v.len() < 8 || !v.len().is_multiple_of(4) {
+            return Err(bad(format!(
+                "at least 2 points of 4 numbers each (t s, x m, y m, phi deg), so a multiple of 4 numbers: {} given",
+                v.len()
+            )));
+        }
+        let pts: Vec<[f64; 4]> = v
+            .chunks_exact(4)
+            .map(|c| [c[0], c[1], c[2], c[3].to_radians()])
+            .collect();
+        if pts[0][0] < 0.0 {
+            return Err(bad(format!("a first time >= 0 s (it is {} s)", pts[0][0])));
+        }
+        for (i, w) in pts.windows(2).enumerate() {
+            let dt = w[1][0] - w[0][0];
+            if !(dt > 0.0) {
+                return Err(bad(format!(
+                    "times rising strictly: point {} at {} s does not come after point {} at {} s",
+                    i + 2,
+                    w[1][0],
+                    i + 1,
+                    w[0][0]
+                )));
+            }
+            let speed = 1.875 * (w[1][1] - w[0][1]).hypot(w[1][2] - w[0][2]) / dt;
+            let turn = 1.875 * (w[1][3] - w[0][3]).abs() / dt;
+            if !(speed <= MAX_TIP_SPEED && turn <= MAX_BUCKET_RATE) {
+                return Err(bad(format!(
+                    "segments whose peak tip speed is at most {MAX_TIP_SPEED} m/s and peak bucket rate at most {:.0} deg/s: from point {} to {} they are {speed:.3} m/s and {:.1} deg/s",
+                    MAX_BUCKET_RATE.to_degrees(),
+                    i + 1,
+                    i + 2,
+                    turn.to_degrees()
+                )));
+            }
+        }
+        Ok(pts)
+    }
+
+    /// The keys of the path that its kind does not use are at their
+    /// defaults (a value set there would be silently ignored), and the
+    /// kind's own path can be formed.
+    fn check_path_kind(&self) -> Result<()> {
+        let p = &self.path;
+        let d = PathParams::default();
+        let trench_keys: [(&str, bool); 8] = [
+            ("path.start_x", p.start_x == d.start_x),
+            ("path.end_x", p.end_x == d.end_x),
+            ("path.depth", p.depth == d.depth),
+            ("path.duration", p.duration == d.duration),
+            (
+                "path.bucket_angle_deg",
+                p.bucket_angle_deg == d.bucket_angle_deg,
+            ),
+            ("path.passes", p.passes == d.passes),
+            ("path.transfer", p.transfer == d.transfer),
+            ("path.clearance", p.clearance == d.clearance),
+        ];
+        let moved_keys: [(&str, bool); 3] = [
+            ("path.offset_x", p.offset_x == d.offset_x),
+            ("path.offset_y", p.offset_y == d.offset_y),
+            ("path.time_scale", p.time_scale == d.time_scale),
+        ];
+        let kind = p.kind.text();
+        let unused = |key: &str, what: &str| {
+            Error::invalid(
+                key,
+                self.get(key).unwrap_or_default(),
+                &format!("its default with path.kind = {kind} ({key} {what})"),
+            )
+        };
+        match p.kind {
+            PathKind::Trench => {
+                if let Some((k, _)) = moved_keys.iter().find(|k| !k.1) {
+                    return Err(unused(k, "moves a waypoint or file path"));
+                }
+                if !p.waypoints.0.is_empty() {
+                    return Err(unused(
+                        "path.waypoints",
+                        "is read with path.kind = waypoints",
+                    ));
+                }
+                if !p.file.is_empty() {
+                    return Err(unused("path.file", "is read with path.kind = file"));
+                }
+                return Ok(());
+            }
+            PathKind::Waypoints if !p.file.is_empty() => {
+                return Err(unused("path.file", "is read with path.kind = file"));
+            }
+            PathKind::File if !p.waypoints.0.is_empty() => {
+                return Err(unused(
+                    "path.waypoints",
+                    "is read with path.kind = waypoints",
+                ));
+            }
+            _ => {}
+        }
+        if let Some((k, _)) = trench_keys.iter().find(|k| !k.1) {
+            return Err(unused(
+                k,
+                "shapes the trench; move this path with path.offset_x, path.offset_y and path.time_scale",
+            ));
+        }
+        let path = self.desired_path()?;
+        let (xa, xb) = path.x_range();
+        if !(xb - xa <= MAX_TRENCH_M) {
+            let key = if p.kind == PathKind::File {
+                "path.file"
+            } else {
+                "path.waypoints"
+            };
+            return Err(Error::invalid(
+                key,
+                self.get(key).unwrap_or_default(),
+                &format!(
+                    "a path spanning at most {MAX_TRENCH_M} m in x (the soil is tabulated every 1 mm along it); this one spans {} m",
+                    xb - xa
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Length of the run: the moving path plus the hold, s (NaN if the path
+    /// cannot be formed; [`Scenario::validate`] says why).
     pub fn run_length(&self) -> f64 {
-        self.trench().moving_time() + self.path.hold
+        self.desired_path().map_or(f64::NAN, |p| p.moving_time()) + self.path.hold
     }
 
     /// Soil parameters with the sizing rule applied.
@@ -715,6 +990,9 @@ impl Scenario {
     /// Checks that every point of the desired path is reachable and not
     /// singular (sampled finely in time), returning the start pose.
     pub fn check_path(&self, arm: &Arm) -> Result<Vector3<f64>> {
+        if self.path.kind != PathKind::Trench {
+            return self.check_moving_path(arm, &self.desired_path()?);
+        }
         let path = self.trench();
         let n = 2000 * path.passes.max(1) as usize;
         let phi = path.bucket_angle;
@@ -745,6 +1023,99 @@ impl Scenario {
             })
     }
 
+    /// [`Scenario::check_path`] for a waypoint or file path, whose bucket
+    /// turns: sampled at least every 35 ms and twice a segment, every point
+    /// is reachable and not singular, the desired joint rates stay within
+    /// [`MAX_DESIRED_JOINT_RATE`], and the inverse kinematics stays on one
+    /// branch (no joint angle jumps by more than [`MAX_IK_JUMP`] between
+    /// samples: a wrap of ±π, or a pass through the stretched elbow).
+    fn check_moving_path(&self, arm: &Arm, path: &Path) -> Result<Vector3<f64>> {
+        let key = if self.path.kind == PathKind::File {
+            "path.file"
+        } else {
+            "path.waypoints"
+        };
+        let segments = match path {
+            Path::Waypoints { points, .. } => points.knots().len() - 1,
+            Path::Trench(_) => 1,
+        };
+        let t_end = path.moving_time();
+        let n = ((t_end / 0.035).ceil() as usize)
+            .max(2 * segments)
+            .clamp(2000, 4_000_000);
+        let l3 = arm.params().link_length[2];
+        let mut prev: Option<Vector3<f64>> = None;
+        for i in 0..=n {
+            let t = t_end * i as f64 / n as f64;
+            let pt = path.eval(t);
+            let phi = pt.bucket_angle;
+            let unreachable = Error::PathUnreachable {
+                t,
+                x: pt.pos[0],
+                y: pt.pos[1],
+                phi,
+            };
+            let (sp, cp) = phi.sin_cos();
+            let (_, _, c2) = arm.wrist_and_elbow_cos(pt.pos[0], pt.pos[1], (sp, cp));
+            if !(1.0 - c2 * c2 >= 1e-12) {
+                return Err(unreachable);
+            }
+            let sol = arm
+                .ik_solve(pt.pos[0], pt.pos[1], phi, (sp, cp), self.path.elbow)
+                .ok_or(unreachable)?;
+            let w = pt.bucket_rate;
+            let rates = sol.rates(pt.vel[0] + w * l3 * sp, pt.vel[1] - w * l3 * cp);
+            let q = sol.angles();
+            let fast = rates.map_or(f64::INFINITY, |r| {
+                r[0].abs().max(r[1].abs()).max((r[2] + w).abs())
+            });
+            if !(fast <= MAX_DESIRED_JOINT_RATE) {
+                return Err(Error::invalid(
+                    key,
+                    self.get(key).unwrap_or_default(),
+                    &format!(
+                        "a path whose desired joint rates stay within {MAX_DESIRED_JOINT_RATE} rad/s: at t = {t:.3} s, tip ({:.4}, {:.4}) m, bucket {:.2} deg, they reach {fast:.3e} rad/s (too fast, or too near the stretched or folded elbow)",
+                        pt.pos[0],
+                        pt.pos[1],
+                        phi.to_degrees()
+                    ),
+                ));
+            }
+            if let Some(p) = prev {
+                let jump = (q - p).amax();
+                if !(jump <= MAX_IK_JUMP) {
+                    return Err(Error::invalid(
+                        key,
+                        self.get(key).unwrap_or_default(),
+                        &format!(
+                            "a path on which the inverse kinematics stays on one branch: at t = {t:.3} s, tip ({:.4}, {:.4}) m, bucket {:.2} deg, a joint angle jumps by {:.1} deg (an angle wrapping past 180 deg, or the elbow passing through the stretched pose)",
+                            pt.pos[0],
+                            pt.pos[1],
+                            phi.to_degrees(),
+                            jump.to_degrees()
+                        ),
+                    ));
+                }
+            }
+            prev = Some(q);
+        }
+        let p0 = path.eval(0.0);
+        arm.ik_solve(
+            p0.pos[0],
+            p0.pos[1],
+            p0.bucket_angle,
+            p0.bucket_angle.sin_cos(),
+            self.path.elbow,
+        )
+        .map(|s| s.angles())
+        .ok_or(Error::PathUnreachable {
+            t: 0.0,
+            x: p0.pos[0],
+            y: p0.pos[1],
+            phi: p0.bucket_angle,
+        })
+    }
+
     /// Validates everything and assembles the simulator for `self.controller`.
     pub fn build(&self) -> Result<Simulator> {
         self.check_ranges()?;
@@ -752,13 +1123,31 @@ impl Scenario {
         let q0 = self.check_path(&arm)?;
         let soil_p = self.effective_soil();
         let tip0 = arm.tip(&q0);
-        let path = self.trench();
-        let (xa, xb) = (path.start[0].min(path.end_x), path.start[0].max(path.end_x));
+        let path = self.desired_path()?;
+        let (xa, xb) = path.x_range();
         let soil =
             RatchetSoil::try_with_profile(soil_p, self.profile.clone(), &tip0, xa - 1.0, xb + 1.0)?;
-        let end = path.end_point();
-        let q_end = arm.ik(end[0], end[1], path.bucket_angle, self.path.elbow)?;
-        let poses = [q0, q_end];
+        let end = path.eval(path.moving_time());
+        let q_end = arm.ik(end.pos[0], end.pos[1], end.bucket_angle, self.path.elbow)?;
+        // The poses whose soil modes bound the plant step: a trench's ends;
+        // a waypoint or file path's points in the soil, sampled (512 in
+        // time: its bucket turns, and the arm's inertia with it), or its
+        // ends if none is.
+        let mut poses = Vec::new();
+        if let Path::Waypoints { .. } = &path {
+            let n = 512;
+            for i in 0..=n {
+                let p = path.eval(path.moving_time() * f64::from(i) / f64::from(n));
+                if p.pos[1] < soil_p.ground_y
+                    && let Ok(q) = arm.ik(p.pos[0], p.pos[1], p.bucket_angle, self.path.elbow)
+                {
+                    poses.push(q);
+                }
+            }
+        }
+        if poses.is_empty() {
+            poses = vec![q0, q_end];
+        }
         let dt = self.sim.dt;
         let act = &self.actuator;
         let total = self.run_length();
@@ -988,6 +1377,11 @@ word_field!(crate::soil::SoilModelKind, "ratchet | fee", {
     "ratchet" => crate::soil::SoilModelKind::Ratchet,
     "fee" => crate::soil::SoilModelKind::Fee,
 });
+word_field!(PathKind, "trench | waypoints | file", {
+    "trench" => PathKind::Trench,
+    "waypoints" => PathKind::Waypoints,
+    "file" => PathKind::File,
+});
 word_field!(Sizing, "table | zelenin", { "table" => Sizing::Table, "zelenin" => Sizing::Zelenin });
 word_field!(ControllerKind, ControllerKind::CHOICES, {
     "pd" => ControllerKind::Pd,
@@ -1022,30 +1416,70 @@ impl Field for u32 {
     }
 }
 
+/// Comma-separated numbers, or the word `empty` (or nothing) for none.
+fn parse_list(s: &str, empty: &str) -> std::result::Result<Vec<f64>, String> {
+    let s = s.trim();
+    if s.is_empty() || s == empty {
+        Ok(Vec::new())
+    } else {
+        s.split(',').map(parse_num).collect()
+    }
+}
+
+/// The numbers of `v` as [`parse_list`] reads them (`empty` for none).
+fn list_text(v: &[f64], empty: &str) -> String {
+    if v.is_empty() {
+        empty.into()
+    } else {
+        v.iter()
+            .map(|v| format!("{v}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+}
+
 impl Field for Vec<f64> {
     fn parse_into(&mut self, s: &str) -> std::result::Result<(), String> {
+        *self = parse_list(s, "flat")?;
+        Ok(())
+    }
+    fn text(&self) -> String {
+        list_text(self, "flat")
+    }
+    fn numbers(&self) -> Vec<f64> {
+        self.clone()
+    }
+}
+
+impl Field for PointList {
+    fn parse_into(&mut self, s: &str) -> std::result::Result<(), String> {
+        self.0 = parse_list(s, "none")?;
+        Ok(())
+    }
+    fn text(&self) -> String {
+        list_text(&self.0, "none")
+    }
+    fn numbers(&self) -> Vec<f64> {
+        self.0.clone()
+    }
+}
+
+impl Field for String {
+    fn parse_into(&mut self, s: &str) -> std::result::Result<(), String> {
         let s = s.trim();
-        *self = if s.is_empty() || s == "flat" {
-            Vec::new()
+        *self = if s == "none" {
+            String::new()
         } else {
-            s.split(',')
-                .map(parse_num)
-                .collect::<std::result::Result<_, _>>()?
+            s.to_owned()
         };
         Ok(())
     }
     fn text(&self) -> String {
         if self.is_empty() {
-            "flat".into()
+            "none".into()
         } else {
-            self.iter()
-                .map(|v| format!("{v}"))
-                .collect::<Vec<_>>()
-                .join(", ")
+            self.clone()
         }
-    }
-    fn numbers(&self) -> Vec<f64> {
-        self.clone()
     }
 }
 
@@ -1239,6 +1673,7 @@ keys! {
     "control.adaptive.xf_max", "m", Positive, "bound on |x_f| and |d|" => { adaptive.xf_max }
     "control.adaptive.f_min", "N", Positive, "force below which the adaptive error fades out (free space = PD)" => { adaptive.f_min }
     "control.adaptive.adapt", "true | false", Choice, "adapt d, k_p, k_v (false: fixed d0, kp0, kv0)" => { adaptive.adapt }
+    "path.kind", "trench | waypoints | file", Choice, "the desired path: the level trench below, path.waypoints, or path.file" => { path.kind }
     "path.start_x", "m", Finite, "tip x at the start of the trench" => { path.start_x }
     "path.end_x", "m", Finite, "tip x at the end of the trench" => { path.end_x }
     "path.depth", "m", Finite, "trench depth below soil.ground_y" => { path.depth }
@@ -1249,6 +1684,11 @@ keys! {
     "path.passes", "integer >= 1", NonNegative, "passes at increasing depth, the last at path.depth" => { path.passes }
     "path.transfer", "s", NonNegative, "transfer between passes: lift, move back, descend" => { path.transfer }
     "path.clearance", "m", Finite, "height of the transfers above soil.ground_y" => { path.clearance }
+    "path.waypoints", "t1, x1, y1, phi1_deg, t2, ... (s, m, m, deg) | none", Finite, "points of path.kind = waypoints, joined by minimum-jerk moves" => { path.waypoints }
+    "path.file", "PATH | none", Choice, "CSV (t, x, y, phi_deg) of path.kind = file, relative to the scenario file" => { path.file }
+    "path.offset_x", "m", Finite, "added to every x of a waypoint or file path" => { path.offset_x }
+    "path.offset_y", "m", Finite, "added to every y of a waypoint or file path" => { path.offset_y }
+    "path.time_scale", "-", Positive, "multiplies every time of a waypoint or file path" => { path.time_scale }
     "sim.dt", "s", Positive, "control period" => { sim.dt }
     "sim.substeps", "integer >= 1 | auto", Choice, "plant RK4 substeps per control period" => { sim.substeps }
 }

@@ -23,8 +23,9 @@
 
 use crate::actuator::ActuatorParams;
 use crate::arm::{Accel, AccelInv, Arm, ArmCoeffs, Elbow, Trig, absolute, effective_tip_mass};
+use crate::control::trajectory::path_errors;
 use crate::control::{
-    AnyController, ControlInput, ControlOutput, Controller, Desired, ForceFilter, LevelTrench,
+    AnyController, ControlInput, ControlOutput, Controller, Desired, ForceFilter, Path, PathPoint,
 };
 use crate::error::{Error, Result};
 use crate::integrate::{Derivative, rk4_amplification, rk4_finish};
@@ -105,6 +106,13 @@ pub struct StepRecord {
     pub env: Vector2<f64>,
     /// Depth error e = y_tip − y_des, m (positive: shallower than desired).
     pub depth_err: f64,
+    /// Desired bucket absolute angle φ3, rad.
+    pub bucket_des: f64,
+    /// Tracking error normal to the path, m (positive: above it; on a level
+    /// trench, the depth error; see [`crate::control::trajectory::path_errors`]).
+    pub normal_err: f64,
+    /// Lag along the path, m (positive: the tip trails the desired point).
+    pub lag: f64,
     /// Controller internals: accommodation, filtered force, β.
     pub ctrl: ControlOutput,
     /// Whether the tip is in soil.
@@ -168,11 +176,20 @@ pub struct Metrics {
     pub blocked_time: f64,
     /// Time reached, s.
     pub t_end: f64,
+    /// Max |normal error| over the path phase (the depth error generalised
+    /// to any path: on a level trench, `max_depth_err`), m.
+    pub max_normal_err: f64,
+    /// RMS of the normal error over the path phase, m.
+    pub rms_normal_err: f64,
+    /// Max |lag along the path| over the path phase, m.
+    pub max_lag: f64,
+    /// RMS of the lag along the path over the path phase, m.
+    pub rms_lag: f64,
 }
 
 impl Metrics {
     /// Metric names, in the order of [`Metrics::values`] (units in the names' docs above).
-    pub const NAMES: [&'static str; 14] = [
+    pub const NAMES: [&'static str; 18] = [
         "max_depth_err",
         "rms_depth_err",
         "final_x_err",
@@ -187,6 +204,10 @@ impl Metrics {
         "time_saturated",
         "rock_breakouts",
         "blocked_time",
+        "max_normal_err",
+        "rms_normal_err",
+        "max_lag",
+        "rms_lag",
     ];
 
     /// The metrics where lower is better whatever the controller (tracking
@@ -204,7 +225,7 @@ impl Metrics {
     ];
 
     /// Metric values in the order of [`Metrics::NAMES`].
-    pub fn values(&self) -> [f64; 14] {
+    pub fn values(&self) -> [f64; 18] {
         [
             self.max_depth_err,
             self.rms_depth_err,
@@ -220,6 +241,10 @@ impl Metrics {
             self.time_saturated,
             f64::from(self.rock_breakouts),
             self.blocked_time,
+            self.max_normal_err,
+            self.rms_normal_err,
+            self.max_lag,
+            self.rms_lag,
         ]
     }
 }
@@ -240,11 +265,18 @@ pub(crate) struct MetricsAcc<T = f64> {
     pub(crate) sum_ff: [T; 2],
     pub(crate) sat: T,
     pub(crate) blocked: T,
+    /// Max |normal error| and Σ normal error² over the path phase.
+    pub(crate) max_n: T,
+    pub(crate) sum_n2: T,
+    /// Max |lag| and Σ lag² over the path phase.
+    pub(crate) max_lag: T,
+    pub(crate) sum_lag2: T,
 }
 
 impl<T: Real> MetricsAcc<T> {
     /// The sums after observing a step at time `t` (s; `in_path`: within
-    /// the path phase): desired tip `pos` and tip `tip` (m), filtered force
+    /// the path phase): desired tip `pos` and tip `tip` (m), the errors
+    /// normal to and along the path `normal`, `lag` (m), filtered force
     /// `fhat` and force `force` (N), accommodation `xf` (m), per lane.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
@@ -254,6 +286,7 @@ impl<T: Real> MetricsAcc<T> {
         in_path: T::Mask,
         pos: &[T; 2],
         tip: &[T; 2],
+        (normal, lag): (T, T),
         fhat: &[T; 2],
         force: &[T; 2],
         xf: &[T; 2],
@@ -262,6 +295,15 @@ impl<T: Real> MetricsAcc<T> {
         let depth_err = tip[1] - pos[1];
         a.max_e = T::select(in_path, a.max_e.max(depth_err.abs()), a.max_e);
         a.sum_e2 = T::select(in_path, a.sum_e2 + depth_err * depth_err, a.sum_e2);
+        // The path errors weighed by 1 in the path phase, 0 after it (the
+        // maxima and sums are >= 0, so a 0 changes neither): one select; the
+        // maxima by a compare (the errors are finite), which vectorises.
+        let w = T::select(in_path, T::splat(1.0), T::splat(0.0));
+        let (normal, lag) = ((w * normal).abs(), (w * lag).abs());
+        a.max_n = T::select(normal.gt(a.max_n), normal, a.max_n);
+        a.sum_n2 += normal * normal;
+        a.max_lag = T::select(lag.gt(a.max_lag), lag, a.max_lag);
+        a.sum_lag2 += lag * lag;
         a.n_e = T::select(in_path, a.n_e + T::splat(1.0), a.n_e);
         for k in 0..2 {
             let dev = pos[k] - tip[k];
@@ -290,6 +332,10 @@ impl<T: Real> MetricsAcc<T> {
             sum_ff: v2(&self.sum_ff),
             sat: self.sat.lane(i),
             blocked: self.blocked.lane(i),
+            max_n: self.max_n.lane(i),
+            sum_n2: self.sum_n2.lane(i),
+            max_lag: self.max_lag.lane(i),
+            sum_lag2: self.sum_lag2.lane(i),
         }
     }
 
@@ -311,6 +357,10 @@ impl<T: Real> MetricsAcc<T> {
         set2(&mut self.sum_ff, a.sum_ff);
         self.sat.set_lane(i, a.sat);
         self.blocked.set_lane(i, a.blocked);
+        self.max_n.set_lane(i, a.max_n);
+        self.sum_n2.set_lane(i, a.sum_n2);
+        self.max_lag.set_lane(i, a.max_lag);
+        self.sum_lag2.set_lane(i, a.sum_lag2);
     }
 }
 
@@ -319,13 +369,16 @@ impl MetricsAcc {
     /// `rock_breakouts` rocks broken out.
     pub(crate) fn metrics(&self, failures: u32, rock_breakouts: u32) -> Metrics {
         let a = self;
-        Metrics {
-            max_depth_err: a.max_e,
-            rms_depth_err: if a.n_e > 0.0 {
-                (a.sum_e2 / a.n_e).sqrt()
+        let rms = |sum: f64| {
+            if a.n_e > 0.0 {
+                (sum / a.n_e).sqrt()
             } else {
                 0.0
-            },
+            }
+        };
+        Metrics {
+            max_depth_err: a.max_e,
+            rms_depth_err: rms(a.sum_e2),
             final_x_err: a.final_x,
             peak_force_x: a.peak[0],
             peak_force_y: a.peak[1],
@@ -339,6 +392,10 @@ impl MetricsAcc {
             rock_breakouts,
             blocked_time: a.blocked,
             t_end: a.t,
+            max_normal_err: a.max_n,
+            rms_normal_err: rms(a.sum_n2),
+            max_lag: a.max_lag,
+            rms_lag: rms(a.sum_lag2),
         }
     }
 }
@@ -385,7 +442,7 @@ impl<T: Real> PlantPoint<T> {
     #[inline(always)]
     pub fn new<S: SoilForce<T>>(arm: &ArmCoeffs<T>, soil: &S, trig: Trig<T>, qd: &[T; 3]) -> Self {
         let eval = arm.eval(&trig, qd);
-        let f = soil.force(&eval.tip, &eval.tip_vel);
+        let f = soil.force(&eval.tip, &eval.tip_vel, &trig);
         let m = soil.carried_mass();
         let (accel, ok) = Accel::factor(&eval, &m, &f);
         PlantPoint {
@@ -695,7 +752,7 @@ pub struct Simulator {
     pub(crate) arm: Arm,
     pub(crate) soil: RatchetSoil,
     pub(crate) ctrl: AnyController,
-    pub(crate) path: LevelTrench,
+    pub(crate) path: Path,
     pub(crate) cfg: SimConfig,
     pub(crate) x: State,
     pub(crate) x0: State,
@@ -719,8 +776,11 @@ pub struct Simulator {
     pub(crate) trig_shifts: u32,
     /// Whether the actuators are ideal.
     pub(crate) ideal_actuator: bool,
-    /// (sin, cos) of the path's bucket angle.
+    /// (sin, cos) of the path's bucket angle (of a trench, its fixed one;
+    /// of waypoints, the last desired one, with that angle in `phi_of_sc`).
     pub(crate) phi_sc: (f64, f64),
+    /// The bucket angle whose (sin, cos) `phi_sc` holds, rad.
+    pub(crate) phi_of_sc: f64,
     /// An accommodation from outside, added to the controller's, m
     /// ([`Simulator::set_accommodation_offset`]).
     pub(crate) offset: Vector2<f64>,
@@ -735,10 +795,12 @@ impl Simulator {
         arm: Arm,
         soil: RatchetSoil,
         ctrl: AnyController,
-        path: LevelTrench,
+        path: impl Into<Path>,
         cfg: SimConfig,
         q0: Vector3<f64>,
     ) -> Result<Self> {
+        let path = path.into();
+        let phi0 = path.eval(0.0).bucket_angle;
         let mut x0 = State::zeros();
         x0.fixed_rows_mut::<3>(0).copy_from(&q0);
         let point = PlantPoint::at_state(arm.coeffs(), &soil, Trig::new(&q0), &[0.0; 3]);
@@ -762,7 +824,8 @@ impl Simulator {
             point,
             trig_shifts: 0,
             ideal_actuator: cfg.actuator == ActuatorParams::default(),
-            phi_sc: path.bucket_angle.sin_cos(),
+            phi_sc: phi0.sin_cos(),
+            phi_of_sc: phi0,
             offset: Vector2::zeros(),
         };
         sim.reset()?;
@@ -877,7 +940,7 @@ impl Simulator {
     }
 
     /// The desired path.
-    pub fn path(&self) -> &LevelTrench {
+    pub fn path(&self) -> &Path {
         &self.path
     }
 
@@ -899,31 +962,48 @@ impl Simulator {
             .metrics(self.soil.failures(), self.soil.rock_breakouts())
     }
 
-    /// The desired motion at the desired point `pos` (m) moving at `vel`
-    /// (m/s) now, into `self.desired`; the same point as the last step's (a
-    /// hold) keeps its IK. Fails if the point is out of reach.
-    pub(crate) fn update_desired(&mut self, pos: &Vector2<f64>, vel: &Vector2<f64>) -> Result<()> {
-        let phi = self.path.bucket_angle;
-        let unreachable = || Error::Unreachable {
-            t: self.time(),
-            step: self.k,
-            x: pos[0],
-            y: pos[1],
-        };
+    /// The desired motion at the path point `p` now (the tip at `p.pos` m
+    /// moving at `p.vel` m/s, the bucket at `p.bucket_angle` rad turning at
+    /// `p.bucket_rate` rad/s), into `self.desired`; the same point as the
+    /// last step's (a hold) keeps its IK. Fails if the point is out of reach.
+    pub(crate) fn update_desired(&mut self, p: &PathPoint) -> Result<()> {
+        let (pos, vel, phi) = (&p.pos, &p.vel, p.bucket_angle);
         let tracks = self.ctrl.tracks_desired_angles();
         let same = self.desired.tip == *pos
             && self.desired.tip_vel == *vel
+            && self.desired.bucket_angle == phi
+            && self.desired.bucket_rate == p.bucket_rate
             && (!tracks || !self.desired.q[0].is_nan());
         if !same {
+            if phi != self.phi_of_sc {
+                (self.phi_sc, self.phi_of_sc) = (phi.sin_cos(), phi);
+            }
+            let unreachable = || Error::Unreachable {
+                t: self.time(),
+                step: self.k,
+                x: pos[0],
+                y: pos[1],
+            };
             let sol = self
                 .arm
                 .ik_solve(pos[0], pos[1], phi, self.phi_sc, self.cfg.elbow)
                 .ok_or_else(unreachable)?;
-            let qd_des = sol.rates(vel[0], vel[1]).ok_or_else(unreachable)?;
+            let qd_des = if p.bucket_rate == 0.0 {
+                sol.rates(vel[0], vel[1])
+            } else {
+                // The wrist moves at the tip's velocity less the bucket's
+                // turn about it: v_w = v − φ̇ l3 (−sin φ, cos φ); θ̇3 = φ̇ − θ̇1 − θ̇2.
+                let (l3, (sp, cp), w) =
+                    (self.arm.params().link_length[2], self.phi_sc, p.bucket_rate);
+                sol.rates(vel[0] + w * l3 * sp, vel[1] - w * l3 * cp)
+                    .map(|r| Vector3::new(r[0], r[1], r[2] + w))
+            }
+            .ok_or_else(unreachable)?;
             self.desired = Desired {
                 tip: *pos,
                 tip_vel: *vel,
                 bucket_angle: phi,
+                bucket_rate: p.bucket_rate,
                 bucket_sin_cos: self.phi_sc,
                 q: if tracks {
                     sol.angles()
@@ -945,7 +1025,7 @@ impl Simulator {
         let q = self.q();
         let qd = self.qd();
         let p = self.path.eval(t);
-        self.update_desired(&p.pos, &p.vel)?;
+        self.update_desired(&p)?;
         // `self.point` holds the plant at the current state.
         let act = &self.cfg.actuator;
         let tau_net = if !self.ideal_actuator && act.has_friction() {
@@ -984,6 +1064,12 @@ impl Simulator {
         }
         let tip = Vector2::from(self.point.tip);
         let depth_err = tip[1] - p.pos[1];
+        let (normal, lag) = path_errors(
+            &self.point.tip,
+            &p.pos.into(),
+            &p.tangent.into(),
+            &p.normal.into(),
+        );
         let r = &mut self.rec;
         r.step = step;
         r.t = t;
@@ -998,6 +1084,9 @@ impl Simulator {
         r.force_bk = force_bk;
         r.env = self.soil.setpoint();
         r.depth_err = depth_err;
+        r.bucket_des = p.bucket_angle;
+        r.normal_err = normal;
+        r.lag = lag;
         r.in_soil = self.soil.in_soil();
         r.failures = self.soil.failures();
         let (fhat, _) = self.metric_filter.update(&force);
@@ -1007,6 +1096,7 @@ impl Simulator {
             in_path,
             &p.pos.into(),
             &tip.into(),
+            (normal, lag),
             &fhat.into(),
             &force.into(),
             &r.ctrl.accommodation.into(),
@@ -1162,6 +1252,9 @@ crate::snapshot::persist!(StepRecord {
     force_bk,
     env,
     depth_err,
+    bucket_des,
+    normal_err,
+    lag,
     ctrl,
     in_soil,
     failures,
@@ -1179,6 +1272,10 @@ crate::snapshot::persist!(MetricsAcc {
     sum_ff,
     sat,
     blocked,
+    max_n,
+    sum_n2,
+    max_lag,
+    sum_lag2,
 });
 
 /// The plant point in a saved state: its trig, which the state's angles
@@ -1211,10 +1308,12 @@ crate::snapshot::persist!(Simulator {
     soil,
     ctrl,
     offset,
+    phi_sc,
+    phi_of_sc,
 });
 
 /// The first word of a saved state: "excavst" and a layout version.
-const STATE_MAGIC: u64 = u64::from_le_bytes(*b"excavst\x02");
+const STATE_MAGIC: u64 = u64::from_le_bytes(*b"excavst\x03");
 
 impl Simulator {
     /// Everything stepping changes, as words ([`crate::snapshot`]): read

@@ -781,7 +781,7 @@ pub struct Summary {
     pub controllers: Vec<ControllerKind>,
     /// Per controller, per sample: the metric values (order of
     /// [`Metrics::NAMES`]), or None when the run failed.
-    pub metrics: Vec<Vec<Option<[f64; 14]>>>,
+    pub metrics: Vec<Vec<Option<[f64; Metrics::NAMES.len()]>>>,
     /// Per controller: failed runs by status word.
     pub failures: Vec<Vec<(String, usize)>>,
 }
@@ -815,7 +815,7 @@ impl Summary {
     /// Adds one sample's outcomes, one per controller: values or status word.
     fn add_outcomes<'a>(
         &mut self,
-        runs: impl Iterator<Item = std::result::Result<[f64; 14], &'a str>>,
+        runs: impl Iterator<Item = std::result::Result<[f64; Metrics::NAMES.len()], &'a str>>,
     ) {
         for (c, run) in runs.enumerate() {
             match run {
@@ -852,7 +852,7 @@ impl Summary {
         let Some(k) = Metrics::NAMES.iter().position(|n| *n == name) else {
             return (0, f64::NAN, f64::NAN);
         };
-        let value = |m: &Option<[f64; 14]>| m.map(|m| m[k]);
+        let value = |m: &Option<[f64; Metrics::NAMES.len()]>| m.map(|m| m[k]);
         paired(
             self.metrics[0]
                 .iter()

@@ -145,7 +145,9 @@ pub fn load_scenario_with_meta(
             })?;
         let text = Scenario::read_text(file, &a.scenario)?;
         let meta = Scenario::meta_of_text(&text);
-        (Scenario::from_text(&text, &a.scenario)?, meta)
+        let mut sc = Scenario::from_text(&text, &a.scenario)?;
+        sc.resolve_files(p);
+        (sc, meta)
     };
     check_meta(&meta)?;
     for (k, v) in &a.sets {

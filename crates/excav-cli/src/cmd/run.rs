@@ -154,10 +154,14 @@ pub fn report(name: &str, sc: &Scenario, m: &Metrics, status: &str) -> String {
          compliance_y    {:.3e} m/N\n\
          time_saturated  {:.3} s\n\
          rock_breakouts  {}\n\
-         blocked_time    {:.3} s\n",
+         blocked_time    {:.3} s\n\
+         max_normal_err  {:.4} m   (normal to the path; on a trench, the depth error)\n\
+         rms_normal_err  {:.4} m\n\
+         max_lag         {:.4} m   (along the path)\n\
+         rms_lag         {:.4} m\n",
         sc.controller.name(),
         m.max_depth_err,
-        sc.trench().moving_time(),
+        sc.run_length() - sc.path.hold,
         m.rms_depth_err,
         m.final_x_err,
         m.t_end,
@@ -172,6 +176,10 @@ pub fn report(name: &str, sc: &Scenario, m: &Metrics, status: &str) -> String {
         m.time_saturated,
         m.rock_breakouts,
         m.blocked_time,
+        m.max_normal_err,
+        m.rms_normal_err,
+        m.max_lag,
+        m.rms_lag,
     )
 }
 

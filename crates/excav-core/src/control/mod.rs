@@ -19,7 +19,7 @@ use nalgebra::{Vector2, Vector3};
 pub use adaptive::{Adaptive, AdaptiveParams};
 pub use compliance::{Compliance, ComplianceParams, ForceFilter};
 pub use pd::{Pd, PdParams};
-pub use trajectory::{LevelTrench, PathPoint};
+pub use trajectory::{Knot, LevelTrench, Path, PathPoint, Waypoints};
 
 /// Which controller closes the loop.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -69,6 +69,8 @@ pub struct Desired {
     pub tip_vel: Vector2<f64>,
     /// Desired bucket absolute angle, rad.
     pub bucket_angle: f64,
+    /// Desired bucket angular rate, rad/s.
+    pub bucket_rate: f64,
     /// (sin, cos) of the desired bucket angle.
     pub bucket_sin_cos: (f64, f64),
     /// Desired joint angles from IK, rad; NaN for a controller that does not
@@ -77,7 +79,7 @@ pub struct Desired {
     /// The IK solution of the desired point (sines and cosines; the PD takes
     /// its angle errors from it, [`IkSolution::angle_errors`]).
     pub ik: IkSolution,
-    /// Desired joint rates θ̇_des = J_task⁻¹ (ẋ_d, ẏ_d, 0), rad/s.
+    /// Desired joint rates θ̇_des = J_task⁻¹ (ẋ_d, ẏ_d, φ̇_d), rad/s.
     pub qd: Vector3<f64>,
 }
 
@@ -225,6 +227,7 @@ crate::snapshot::persist!(Desired {
     tip,
     tip_vel,
     bucket_angle,
+    bucket_rate,
     bucket_sin_cos,
     q,
     ik,

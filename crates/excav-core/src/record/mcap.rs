@@ -102,7 +102,7 @@ const GROUPS: [Group; 4] = [
     Group {
         topic: "/tip",
         schema: "excav.Tip",
-        description: "Bucket tip: actual, desired and commanded positions, depth error",
+        description: "Bucket tip: actual, desired and commanded positions, errors from the path",
         fields: &[
             T_S,
             ("tip_x", Number, "actual tip x, m"),
@@ -115,6 +115,17 @@ const GROUPS: [Group; 4] = [
                 "depth_err",
                 Number,
                 "depth error e = tip_y - tip_y_des, m (positive: shallower than desired)",
+            ),
+            ("bucket_des", Number, "desired bucket absolute angle, rad"),
+            (
+                "normal_err",
+                Number,
+                "tracking error normal to the path, m (positive: above it)",
+            ),
+            (
+                "lag",
+                Number,
+                "lag along the path, m (positive: the tip trails the desired point)",
             ),
         ],
     },
@@ -770,20 +781,20 @@ fn entity(
 }
 
 /// The static lines of the scene besides the arm.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct SceneLines {
-    /// Start and end of the desired tip path, m (sim x, y).
-    pub desired: [Vector2<f64>; 2],
+    /// The desired tip path as a polyline, m (sim x, y): drawn as it is
+    /// ([`crate::control::Path::polyline`]).
+    pub desired: Vec<Vector2<f64>>,
     /// Height of the flat ground surface, m; default 0.
     pub ground_y: f64,
 }
 
 impl SceneLines {
-    /// The desired line (path start to end) and ground of a simulator.
+    /// The desired path and ground of a simulator.
     pub fn of(sim: &Simulator) -> Self {
-        let p = sim.path();
         SceneLines {
-            desired: [p.start, Vector2::new(p.end_x, p.start[1])],
+            desired: sim.path().polyline(),
             ground_y: sim.soil().params().ground_y,
         }
     }
@@ -947,6 +958,8 @@ pub struct McapRecorder {
     err: Option<Error>,
     /// The carved ground surface in world coordinates (empty: not carving).
     surface: Vec<[f64; 3]>,
+    /// The desired path (`lines.desired`) in world coordinates.
+    desired: Vec<[f64; 3]>,
     /// The log time of simulated t = 0, Unix ns.
     start_ns: u64,
     /// The simulated time at which the open chunk is ended, s.
@@ -1031,6 +1044,7 @@ impl McapRecorder {
             w: Some(w),
             path: path.to_path_buf(),
             arm: *arm,
+            desired: lines.desired.iter().map(world).collect(),
             lines,
             surface: Vec::new(),
             start_ns: 0,
@@ -1144,7 +1158,7 @@ impl McapRecorder {
         let pts = self.arm.joint_positions(&r.q);
         let l3 = self.arm.lengths()[2];
         let reach: f64 = self.arm.lengths().iter().sum();
-        let lines = self.lines;
+        let lines = &self.lines;
         let j = &mut self.json;
         j.clear();
         j.begin_object();
@@ -1190,7 +1204,7 @@ impl McapRecorder {
             "desired tip path and the desired tip now",
             none,
             |j| sphere(j, world(&r.tip_des), 0.04, PATH_COLOR),
-            |j| line(j, 0, 0.01, PATH_COLOR, &lines.desired.map(|p| world(&p))),
+            |j| line(j, 0, 0.01, PATH_COLOR, &self.desired),
         );
         entity(
             j,

@@ -16,7 +16,7 @@ use file::io_err;
 pub use file::{AtomicFile, PartialFile, check_distinct, is_stream, partial_path, write_with_meta};
 
 /// Column names of a run's CSV, MCAP fields and Python columns, in order.
-pub const COLUMNS: [&str; 39] = [
+pub const COLUMNS: [&str; 42] = [
     "t_s",
     "q1",
     "q2",
@@ -56,6 +56,9 @@ pub const COLUMNS: [&str; 39] = [
     "f_sensor_y",
     "in_soil",
     "failures",
+    "bucket_des",
+    "normal_err",
+    "lag",
 ];
 
 /// The values of one record in the order of [`COLUMNS`].
@@ -101,6 +104,9 @@ pub fn row_values(r: &StepRecord) -> [f64; COLUMNS.len()] {
         r.force_sensor[1],
         f64::from(u8::from(r.in_soil)),
         f64::from(r.failures),
+        r.bucket_des,
+        r.normal_err,
+        r.lag,
     ]
 }
 

@@ -103,6 +103,11 @@ use crate::error::{Error, Result};
 use nalgebra::Vector2;
 use std::f64::consts::PI;
 
+/// The smallest rake a bucket turned from its rake is taken at, deg: below
+/// it the face is nearly level and the equation's cot α terms grow without
+/// bound (see [`Fee::force_turned`]).
+pub const MIN_RAKE_DEG: f64 = 10.0;
+
 /// Interior points of the β pre-scan over `(0, π − α − δ − φ)`.
 pub const SCAN_POINTS: usize = 64;
 
@@ -332,6 +337,8 @@ struct Loads {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Fee {
     params: FeeParams,
+    /// The rake α, rad (the parameter's, or turned with the bucket).
+    rake_rad: f64,
     sin_a: f64,
     cos_a: f64,
     sin_ad: f64,
@@ -349,7 +356,11 @@ impl Fee {
     /// Builds the model after checking the parameters (see [`FeeParams::validate`]).
     pub fn try_new(params: FeeParams) -> Result<Self> {
         params.validate()?;
-        let a = params.rake_angle_deg.to_radians();
+        Ok(Self::with_rake(params, params.rake_angle_deg.to_radians()))
+    }
+
+    /// The model of valid `params` with the rake `a` rad in place of theirs.
+    fn with_rake(params: FeeParams, a: f64) -> Self {
         let p = params.friction_angle_deg.to_radians();
         let d = params.tool_friction_angle_deg.to_radians();
         let (sin_a, cos_a) = a.sin_cos();
@@ -357,8 +368,9 @@ impl Fee {
         let (sin_p, cos_p) = p.sin_cos();
         let (sin_ap, cos_ap) = (a + p).sin_cos();
         let (sin_adp, cos_adp) = (a + d + p).sin_cos();
-        Ok(Fee {
+        Fee {
             params,
+            rake_rad: a,
             sin_a,
             cos_a,
             sin_ad,
@@ -370,7 +382,34 @@ impl Fee {
             sin_adp,
             cos_adp,
             beta_hi: beta_max_rad(a, p, d),
-        })
+        }
+    }
+
+    /// [`Fee::force`] with the blade turned by `turn` rad from its rake (the
+    /// bucket turned from −90°, counter-clockwise positive: the rake grows
+    /// with the bucket's absolute angle). The turned rake is held within the
+    /// FEE's domain, from [`MIN_RAKE_DEG`] to 1° short of the wedge limit
+    /// 180° − φ − δ: a bucket curled past them is taken as the nearest blade
+    /// the equation holds for (docs/paths.md). `turn` = 0 is [`Fee::force`].
+    pub fn force_turned(&self, depth_m: f64, speed_m_s: f64, turn: f64) -> FeeForce {
+        if turn == 0.0 || !turn.is_finite() {
+            return self.force(depth_m, speed_m_s);
+        }
+        let p = &self.params;
+        let hi = (180.0 - p.friction_angle_deg - p.tool_friction_angle_deg - 1.0).to_radians();
+        let lo = MIN_RAKE_DEG.to_radians();
+        if !(hi > lo) {
+            // A domain narrower than the bounds (friction angles summing to
+            // over 160°): the blade cannot turn within it.
+            return self.force(depth_m, speed_m_s);
+        }
+        let a = (p.rake_angle_deg.to_radians() + turn).clamp(lo, hi);
+        Self::with_rake(*p, a).force(depth_m, speed_m_s)
+    }
+
+    /// The rake α the model cuts with, rad.
+    pub fn rake_rad(&self) -> f64 {
+        self.rake_rad
     }
 
     /// The parameters.
@@ -484,7 +523,7 @@ impl Fee {
             vertical: total * self.cos_ad - adhesion,                             // (F9)
             beta_rad: beta,
             factors: fee_factors(
-                self.params.rake_angle_deg.to_radians(),
+                self.rake_rad,
                 self.params.friction_angle_deg.to_radians(),
                 self.params.tool_friction_angle_deg.to_radians(),
                 beta,

@@ -191,17 +191,23 @@ pub fn fails<T: Real>(env_x: T, tip_x: T, depth: T, slope: T, offset: T) -> T::M
 /// ratcheted B+K force and the carried mass (see [`SoilModel`]).
 pub trait SoilForce<T: Real> {
     /// The ratcheted B+K force the tip exerts on the soil, N, at tip
-    /// position `tip` (m) and velocity `vel` (m/s). Zero out of soil.
-    fn force(&self, tip: &[T; 2], vel: &[T; 2]) -> [T; 2];
+    /// position `tip` (m) and velocity `vel` (m/s), the arm at the pose of
+    /// absolute angles' sines and cosines `trig` (the bucket's, index 2, for
+    /// a model that depends on it). Zero out of soil.
+    fn force(&self, tip: &[T; 2], vel: &[T; 2], trig: &crate::arm::Trig<T>) -> [T; 2];
     /// The carried soil mass per axis, kg; zero out of soil.
     fn carried_mass(&self) -> [T; 2];
 }
 
 impl<S: SoilModel> SoilForce<f64> for S {
     #[inline(always)]
-    fn force(&self, tip: &[f64; 2], vel: &[f64; 2]) -> [f64; 2] {
-        self.resist_force(&Vector2::from(*tip), &Vector2::from(*vel))
-            .into()
+    fn force(&self, tip: &[f64; 2], vel: &[f64; 2], trig: &crate::arm::Trig) -> [f64; 2] {
+        self.resist_force_at(
+            &Vector2::from(*tip),
+            &Vector2::from(*vel),
+            (trig.s[2], trig.c[2]),
+        )
+        .into()
     }
     #[inline(always)]
     fn carried_mass(&self) -> [f64; 2] {
@@ -230,7 +236,7 @@ pub struct FlatSoil<T> {
 
 impl<T: Real> SoilForce<T> for FlatSoil<T> {
     #[inline(always)]
-    fn force(&self, tip: &[T; 2], vel: &[T; 2]) -> [T; 2] {
+    fn force(&self, tip: &[T; 2], vel: &[T; 2], _trig: &crate::arm::Trig<T>) -> [T; 2] {
         let f = ratchet(&self.k, &self.b, tip, vel, &self.env);
         let active = self.in_soil.gt(T::splat(0.0)) & tip[1].lt(self.ground_y);
         let zero = T::splat(0.0);
@@ -270,6 +276,20 @@ pub trait SoilModel {
     /// The ratcheted B+K force the tip exerts on the soil, N, at tip position
     /// `tip` (m) and velocity `vel` (m/s). Zero out of soil.
     fn resist_force(&self, tip: &Vector2<f64>, vel: &Vector2<f64>) -> Vector2<f64>;
+    /// [`SoilModel::resist_force`] with the bucket at the absolute angle φ
+    /// whose (sin φ, cos φ) is `bucket`: a model whose force depends on the
+    /// bucket's angle (the FEE's rake) takes it from here; the ratchet, a
+    /// point contact at the tip, does not (docs/paths.md).
+    #[inline(always)]
+    fn resist_force_at(
+        &self,
+        tip: &Vector2<f64>,
+        vel: &Vector2<f64>,
+        bucket: (f64, f64),
+    ) -> Vector2<f64> {
+        let _ = bucket;
+        self.resist_force(tip, vel)
+    }
     /// The carried soil mass per axis, kg; zero out of soil.
     fn added_mass(&self) -> Vector2<f64>;
     /// Updates contact mode and set point after a plant substep at tip `tip`.
@@ -546,13 +566,21 @@ impl RatchetSoil {
         l
     }
 
-    /// The B+K force in a layered, rocky, random or FEE soil (in soil, below the surface).
+    /// The B+K force in a layered, rocky, random or FEE soil (in soil,
+    /// below the surface), the bucket at the angle of (sin, cos) `bucket`.
     #[inline(never)]
-    fn resist_force_profiled(&self, tip: &Vector2<f64>, vel: &Vector2<f64>) -> Vector2<f64> {
+    fn resist_force_profiled(
+        &self,
+        tip: &Vector2<f64>,
+        vel: &Vector2<f64>,
+        (sin_b, cos_b): (f64, f64),
+    ) -> Vector2<f64> {
         if let Some(fee) = &self.fee {
-            // The FEE at the local cut depth and speed, applied passively.
+            // The FEE at the local cut depth and speed, applied passively,
+            // its rake turned with the bucket from −90°: by φ + π/2, in (−π, π].
             let depth = self.terrain.height(tip[0]) - tip[1];
-            let f = fee.force(depth, (-vel[0]).max(0.0));
+            let turn = crate::arm::sincos::atan2(cos_b, -sin_b);
+            let f = fee.force_turned(depth, (-vel[0]).max(0.0), turn);
             return fee::fee_tip_force(&f, vel);
         }
         let l = self.local(tip[0], tip[1]);
@@ -561,8 +589,19 @@ impl RatchetSoil {
 }
 
 impl SoilModel for RatchetSoil {
+    /// The force with the bucket at −90° (the FEE's rake as given).
     #[inline(always)]
     fn resist_force(&self, tip: &Vector2<f64>, vel: &Vector2<f64>) -> Vector2<f64> {
+        self.resist_force_at(tip, vel, (-1.0, 0.0))
+    }
+
+    #[inline(always)]
+    fn resist_force_at(
+        &self,
+        tip: &Vector2<f64>,
+        vel: &Vector2<f64>,
+        bucket: (f64, f64),
+    ) -> Vector2<f64> {
         if !self.in_soil || tip[1] >= self.terrain.height(tip[0]) {
             return Vector2::zeros();
         }
@@ -573,7 +612,7 @@ impl SoilModel for RatchetSoil {
         if self.homogeneous {
             return ratchet_force(&self.k, &self.b, tip, vel, &self.env);
         }
-        self.resist_force_profiled(tip, vel)
+        self.resist_force_profiled(tip, vel, bucket)
     }
 
     #[inline]

@@ -35,7 +35,7 @@ pub struct ReadSample {
     /// The drawn values, as written (in the order of `SweepSpec::vary`).
     pub drawn: Vec<String>,
     /// Per controller: the metric values (order of [`Metrics::NAMES`]) or (status, message).
-    pub runs: Vec<std::result::Result<[f64; 14], (String, String)>>,
+    pub runs: Vec<std::result::Result<[f64; Metrics::NAMES.len()], (String, String)>>,
 }
 
 /// The complete samples at the head of a partial sweep CSV.
@@ -171,7 +171,7 @@ impl ResumePoint {
                 let run = if status == "ok" && !message.is_empty() {
                     return Err(bad(here, "an error message on a run that succeeded".into()));
                 } else if status == "ok" {
-                    let mut v = [0.0; 14];
+                    let mut v = [0.0; Metrics::NAMES.len()];
                     for (x, t) in v.iter_mut().zip(m) {
                         *x = t.parse::<f64>().map_err(|_| {
                             bad(

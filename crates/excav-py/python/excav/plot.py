@@ -7,7 +7,8 @@ Axes it drew on; the ``*_figure`` functions return a Figure.
 
 For a Run (Figs. 9-18 of the paper): ``tip_path`` (y vs x with the desired
 path), ``tip_force`` (F_c vs t), ``accommodation`` (x_f, y_f vs t), ``beta``
-(β vs t) and ``run_figure`` (all four). Pass several runs as a dict
+(β vs t) and ``run_figure`` (all four); ``path_error`` (the errors normal
+to and along any path vs t, for waypoint and file paths). Pass several runs as a dict
 ``{label: run}`` to overlay them (e.g. PD against compliance).
 
 ``paper_figures(out_dir, format)`` redraws the paper's result figures (Figs.
@@ -40,6 +41,7 @@ __all__ = [
     "paper_figure",
     "paper_figures",
     "depth_error",
+    "path_error",
     "tip_path",
     "tip_force",
     "accommodation",
@@ -70,6 +72,10 @@ _UNITS: Dict[str, Tuple[str, float]] = {
     "compliance_y": ("m/N", 1.0),
     "time_saturated": ("s", 1.0),
     "blocked_time": ("s", 1.0),
+    "max_normal_err": ("cm", 100.0),
+    "rms_normal_err": ("cm", 100.0),
+    "max_lag": ("cm", 100.0),
+    "rms_lag": ("cm", 100.0),
 }
 
 
@@ -113,6 +119,10 @@ _NAMES: Dict[str, str] = {
     "time_saturated": "time saturated",
     "rock_breakouts": "rock breakouts",
     "blocked_time": "time blocked",
+    "max_normal_err": "max error normal to the path",
+    "rms_normal_err": "RMS error normal to the path",
+    "max_lag": "max lag along the path",
+    "rms_lag": "RMS lag along the path",
 }
 
 
@@ -190,6 +200,22 @@ def depth_error(runs: Runs, *, ax: Any = None) -> Any:
     ax.set_xlabel("t [s]")
     ax.set_ylabel("depth error [m]")
     ax.set_title("Depth error")
+    ax.legend()
+    return ax
+
+
+def path_error(runs: Runs, *, ax: Any = None) -> Any:
+    """Tracking error normal to the path (solid; m, positive: above it) and
+    lag along it (dashed; m, positive: trailing) vs time: the depth error of
+    any path (on a level trench the normal error is the depth error)."""
+    ax = _axes(ax)
+    for label, r in _runs(runs).items():
+        (line,) = ax.plot(r["t_s"], r["normal_err"], label=f"{label} normal")
+        ax.plot(r["t_s"], r["lag"], linestyle="--", color=line.get_color(), label=f"{label} lag")
+    ax.axhline(0.0, color="k", linewidth=0.6)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("error [m]")
+    ax.set_title("Error normal to and along the path")
     ax.legend()
     return ax
 
