@@ -294,6 +294,12 @@ def test_cli_and_python_logs_are_the_same(name: str, tmp_path: Path) -> None:
     assert m_cli[0][3] == t0 and meta_cli["excav"]["mcap_start_ns"] == str(t0)
     scene = [json.loads(m[5]) for m in m_cli if m[0] == "/scene"]
     assert scene[0]["entities"][0]["timestamp"] == {"sec": t0 // 10**9, "nsec": 0}
+    if name == "dig-cycle":
+        # The desired path drawn as it is: the polyline through its waypoints.
+        path = next(e for e in scene[0]["entities"] if e["id"] == "desired_path")
+        drawn = [(p["x"], p["y"], p["z"]) for p in path["lines"][0]["points"]]
+        w = excav.Scenario.builtin(name).get("path.waypoints")
+        assert drawn == [(w[i + 1], 0.0, w[i + 2]) for i in range(0, len(w), 4)]
     carved = [e for s in scene for e in s["entities"] if e["id"] == "carved_surface"]
     if name == "two-pass":
         # Drawn once the first pass has carved; later it lies deeper than at first.

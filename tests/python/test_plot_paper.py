@@ -119,3 +119,14 @@ def test_sweep_figure_pairs_every_controller_with_the_reference(short):
         # Readable names, not the metric keys.
         assert a.get_ylabel() == "samples" and a.get_xlabel().split(" [")[0] not in excav.METRICS
     plt.close(fig)
+
+
+def test_path_error_draws_the_normal_error_and_the_lag():
+    run = excav.simulate(excav.Scenario.builtin("dig-cycle").with_({"path.time_scale": 0.1}),
+                         controller="pd", every=20)
+    ax = excav.plot.path_error({"pd": run})
+    labels = [line.get_label() for line in ax.get_lines()]
+    assert labels[:2] == ["pd normal", "pd lag"]
+    normal = ax.get_lines()[0].get_ydata()
+    assert list(normal) == list(run["normal_err"])
+    plt.close(ax.figure)
