@@ -192,4 +192,25 @@ fn a_sweep_varies_the_dig_cycle_path_the_same_at_every_width() {
     let mut offsets: Vec<&str> = rows.iter().map(|r| r.split(',').nth(2).unwrap()).collect();
     offsets.dedup();
     assert!(offsets.len() >= 6, "the offsets drawn: {offsets:?}");
+    // The summary of a path other than the trench: its errors normal to and
+    // along the path, paired.
+    let out = ok(&[
+        "sweep",
+        "--scenario",
+        "dig-cycle",
+        "--samples",
+        "2",
+        "--controllers",
+        "pd,adaptive",
+        "--set",
+        "path.time_scale=0.1",
+        "--csv",
+        &d.path("s.csv"),
+    ]);
+    assert!(
+        out.contains("max_normal_err [cm]") && out.contains("max_lag [cm]"),
+        "{out}"
+    );
+    assert!(out.contains("beats pd on max_normal_err"), "{out}");
+    assert!(!out.contains("max_depth_err"), "{out}");
 }

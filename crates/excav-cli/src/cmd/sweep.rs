@@ -312,10 +312,25 @@ pub fn report(
     o.push_str("varied: ");
     o.push_str(&s.vary.iter().map(Vary::text).collect::<Vec<_>>().join("  "));
     o.push_str("\n\n");
+    // A trench's tracking errors are its depth's; any other path's, those
+    // normal to and along it (docs/paths.md).
+    let tracking = if s.base.path.kind == excav_core::PathKind::Trench {
+        [
+            ("max_depth_err", "cm", 100.0),
+            ("rms_depth_err", "cm", 100.0),
+            ("final_x_err", "cm", 100.0),
+        ]
+    } else {
+        [
+            ("max_normal_err", "cm", 100.0),
+            ("rms_normal_err", "cm", 100.0),
+            ("max_lag", "cm", 100.0),
+        ]
+    };
     let metrics: [(&str, &str, f64); 6] = [
-        ("max_depth_err", "cm", 100.0),
-        ("rms_depth_err", "cm", 100.0),
-        ("final_x_err", "cm", 100.0),
+        tracking[0],
+        tracking[1],
+        tracking[2],
         ("peak_force_x", "N", 1.0),
         ("peak_force_y", "N", 1.0),
         ("failures", "", 1.0),
