@@ -1063,12 +1063,9 @@ impl Scenario {
             let sol = arm
                 .ik_solve(pt.pos[0], pt.pos[1], phi, (sp, cp), self.path.elbow)
                 .ok_or(unreachable)?;
-            let w = pt.bucket_rate;
-            let rates = sol.rates(pt.vel[0] + w * l3 * sp, pt.vel[1] - w * l3 * cp);
+            let rates = sol.rates_turning((pt.vel[0], pt.vel[1]), pt.bucket_rate, l3, (sp, cp));
             let q = sol.angles();
-            let fast = rates.map_or(f64::INFINITY, |r| {
-                r[0].abs().max(r[1].abs()).max((r[2] + w).abs())
-            });
+            let fast = rates.map_or(f64::INFINITY, |r| r.amax());
             if !(fast <= MAX_DESIRED_JOINT_RATE) {
                 return Err(Error::invalid(
                     key,

@@ -988,17 +988,10 @@ impl Simulator {
                 .arm
                 .ik_solve(pos[0], pos[1], phi, self.phi_sc, self.cfg.elbow)
                 .ok_or_else(unreachable)?;
-            let qd_des = if p.bucket_rate == 0.0 {
-                sol.rates(vel[0], vel[1])
-            } else {
-                // The wrist moves at the tip's velocity less the bucket's
-                // turn about it: v_w = v − φ̇ l3 (−sin φ, cos φ); θ̇3 = φ̇ − θ̇1 − θ̇2.
-                let (l3, (sp, cp), w) =
-                    (self.arm.params().link_length[2], self.phi_sc, p.bucket_rate);
-                sol.rates(vel[0] + w * l3 * sp, vel[1] - w * l3 * cp)
-                    .map(|r| Vector3::new(r[0], r[1], r[2] + w))
-            }
-            .ok_or_else(unreachable)?;
+            let l3 = self.arm.params().link_length[2];
+            let qd_des = sol
+                .rates_turning((vel[0], vel[1]), p.bucket_rate, l3, self.phi_sc)
+                .ok_or_else(unreachable)?;
             self.desired = Desired {
                 tip: *pos,
                 tip_vel: *vel,

@@ -343,6 +343,26 @@ impl IkSolution {
         let (r, ok) = self.rates_lanes(vx, vy);
         ok.then(|| Vector3::from(r))
     }
+
+    /// Joint rates that move the tip at (vx, vy) m/s while the bucket, at
+    /// the angle of (sin, cos) `bucket_sc` with a link `l3` m long, turns at
+    /// `phi_rate` rad/s: the wrist moves at the tip's velocity less the
+    /// bucket's turn about it, v_w = v − φ̇ l3 (−sin φ, cos φ), and
+    /// θ̇3 = φ̇ − θ̇1 − θ̇2 ([`IkSolution::rates`] itself when φ̇ = 0).
+    #[inline(always)]
+    pub fn rates_turning(
+        &self,
+        (vx, vy): (f64, f64),
+        phi_rate: f64,
+        l3: f64,
+        (sp, cp): (f64, f64),
+    ) -> Option<Vector3<f64>> {
+        if phi_rate == 0.0 {
+            return self.rates(vx, vy);
+        }
+        self.rates(vx + phi_rate * l3 * sp, vy - phi_rate * l3 * cp)
+            .map(|r| Vector3::new(r[0], r[1], r[2] + phi_rate))
+    }
 }
 
 impl<T: Real> IkSolution<T> {

@@ -458,28 +458,27 @@ impl Path {
     pub fn eval(&self, t: f64) -> PathPoint {
         match self {
             Path::Trench(p) => p.eval(t),
-            Path::Waypoints { .. } => self.eval_waypoints(t),
+            Path::Waypoints {
+                points,
+                offset,
+                time_scale,
+            } => moved_point(points, offset, *time_scale, t),
         }
     }
+}
 
-    /// [`Path::eval`] of a waypoint path, moved and stretched.
-    #[inline(never)]
-    fn eval_waypoints(&self, t: f64) -> PathPoint {
-        let Path::Waypoints {
-            points,
-            offset,
-            time_scale,
-        } = self
-        else {
-            return PathPoint::default();
-        };
-        let mut p = points.eval(t / time_scale);
-        p.pos += offset;
-        p.vel /= *time_scale;
-        p.bucket_rate /= time_scale;
-        p
-    }
+/// The point at `t` s of the waypoint path `points` moved by `offset` m and
+/// stretched by `time_scale` ([`Path::eval`], out of the trench's loop).
+#[inline(never)]
+fn moved_point(points: &Waypoints, offset: &Vector2<f64>, time_scale: f64, t: f64) -> PathPoint {
+    let mut p = points.eval(t / time_scale);
+    p.pos += offset;
+    p.vel /= time_scale;
+    p.bucket_rate /= time_scale;
+    p
+}
 
+impl Path {
     /// The time the path moves, s: the path phase of the metrics.
     pub fn moving_time(&self) -> f64 {
         match self {
