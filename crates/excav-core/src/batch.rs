@@ -622,18 +622,28 @@ impl<const W: usize> Batch<W> {
         put(View::Accommodation, &views.accommodation, &self.r_xf);
         put(View::T, &views.t, &[self.k * self.dt]);
         put(View::DepthErr, &views.depth_err, &[self.r_depth_err]);
-        let ints = View::Step.bit() | View::InSoil.bit() | View::Failures.bit();
-        if kept & ints != 0 {
-            for j in (0..W).filter(|&j| ALL || running & (1 << j) != 0) {
-                let i = first + j;
-                if kept & View::Step.bit() != 0 {
-                    views.step[i].store(self.k.0[j] as u64, Relaxed);
+        // The integer columns lane by lane over the group's window (checked
+        // once a column; W long when every lane runs).
+        let window = first..if ALL { first + W } else { (first + W).min(n) };
+        let runs = |j: usize| ALL || running & (1 << j) != 0;
+        if kept & View::Step.bit() != 0 {
+            for (j, d) in views.step[window.clone()].iter().enumerate() {
+                if runs(j) {
+                    d.store(self.k.0[j] as u64, Relaxed);
                 }
-                if kept & View::InSoil.bit() != 0 {
-                    views.in_soil[i].store(u8::from(self.soil.in_soil.0[j] > 0.0), Relaxed);
+            }
+        }
+        if kept & View::InSoil.bit() != 0 {
+            for (j, d) in views.in_soil[window.clone()].iter().enumerate() {
+                if runs(j) {
+                    d.store(u8::from(self.soil.in_soil.0[j] > 0.0), Relaxed);
                 }
-                if kept & View::Failures.bit() != 0 {
-                    views.failures[i].store(self.failures.0[j] as u32, Relaxed);
+            }
+        }
+        if kept & View::Failures.bit() != 0 {
+            for (j, d) in views.failures[window].iter().enumerate() {
+                if runs(j) {
+                    d.store(self.failures.0[j] as u32, Relaxed);
                 }
             }
         }
