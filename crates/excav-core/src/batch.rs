@@ -83,6 +83,24 @@ pub fn run_batch<J: Jobs>(
     }
 }
 
+/// `store(slot, j)` for each running lane j of a group's `window` of an
+/// integer view column, when the view is kept (`on`); `ALL`: every lane runs.
+#[inline(always)]
+fn put_int_lanes<A, const ALL: bool>(
+    on: bool,
+    window: &[A],
+    running: u32,
+    store: impl Fn(&A, usize),
+) {
+    if on {
+        for (j, d) in window.iter().enumerate() {
+            if ALL || running & (1 << j) != 0 {
+                store(d, j);
+            }
+        }
+    }
+}
+
 /// The batch run as a lane kernel.
 struct Kernel<'a, J> {
     jobs: &'a mut J,
@@ -622,31 +640,28 @@ impl<const W: usize> Batch<W> {
         put(View::Accommodation, &views.accommodation, &self.r_xf);
         put(View::T, &views.t, &[self.k * self.dt]);
         put(View::DepthErr, &views.depth_err, &[self.r_depth_err]);
-        // The integer columns lane by lane over the group's window (checked
-        // once a column; W long when every lane runs).
+        // The integer columns over the group's window, checked once a
+        // column (W long when every lane runs).
         let window = first..if ALL { first + W } else { (first + W).min(n) };
-        let runs = |j: usize| ALL || running & (1 << j) != 0;
-        if kept & View::Step.bit() != 0 {
-            for (j, d) in views.step[window.clone()].iter().enumerate() {
-                if runs(j) {
-                    d.store(self.k.0[j] as u64, Relaxed);
-                }
-            }
-        }
-        if kept & View::InSoil.bit() != 0 {
-            for (j, d) in views.in_soil[window.clone()].iter().enumerate() {
-                if runs(j) {
-                    d.store(u8::from(self.soil.in_soil.0[j] > 0.0), Relaxed);
-                }
-            }
-        }
-        if kept & View::Failures.bit() != 0 {
-            for (j, d) in views.failures[window].iter().enumerate() {
-                if runs(j) {
-                    d.store(self.failures.0[j] as u32, Relaxed);
-                }
-            }
-        }
+        let on = |v: View| kept & v.bit() != 0;
+        put_int_lanes::<_, ALL>(
+            on(View::Step),
+            &views.step[window.clone()],
+            running,
+            |d, j| d.store(self.k.0[j] as u64, Relaxed),
+        );
+        put_int_lanes::<_, ALL>(
+            on(View::InSoil),
+            &views.in_soil[window.clone()],
+            running,
+            |d, j| d.store(u8::from(self.soil.in_soil.0[j] > 0.0), Relaxed),
+        );
+        put_int_lanes::<_, ALL>(
+            on(View::Failures),
+            &views.failures[window],
+            running,
+            |d, j| d.store(self.failures.0[j] as u32, Relaxed),
+        );
     }
 
     /// Records the first failure of each lane in `fail` (busy lanes only).
