@@ -145,77 +145,79 @@ impl<J: Jobs> LaneKernel for Kernel<'_, J> {
 }
 
 /// W digs in lockstep: per-lane parameters and state, structure of arrays.
+// Hot first, in the order a step reads them: what every controller
+// reads, then each controller's own, then the cold. Between the calls of
+// a fleet stepped a period a call, the batch is streamed from memory.
+#[repr(C)]
 pub struct Batch<const W: usize> {
     kind: ControllerKind,
     substeps: u32,
-    /// The job in each lane (None: idle).
-    job: [Option<usize>; W],
-    /// A lane's failure during the current step (the first only).
-    err: [Option<Error>; W],
+    /// Whether some lane's offset is nonzero.
+    has_offset: bool,
     /// Whether some lane has failed since its lanes were last retired.
     failed: bool,
-    /// Each lane's arm (for the plastic impact, a rare per-lane path).
-    arms: [Arm; W],
+    cmd: [Lanes<W>; 3],
+    h: Lanes<W>,
+    /// Control step k (an integer in an f64).
+    k: Lanes<W>,
+    dt: Lanes<W>,
+    n_steps: Lanes<W>,
+    x: [Lanes<W>; 6],
     arm: ArmCoeffs<Lanes<W>>,
     soil: FlatSoil<Lanes<W>>,
-    s_slope: Lanes<W>,
-    s_offset: Lanes<W>,
+    point: PlantPoint<Lanes<W>>,
+    shifts: Lanes<W>,
     /// 1 for the moving set point, 0 for the fixed one.
     moving: Lanes<W>,
+    s_slope: Lanes<W>,
+    s_offset: Lanes<W>,
+    failures: Lanes<W>,
+    /// 1 where this step's command was saturated.
+    saturated: Lanes<W>,
+    tau_prev: [Lanes<W>; 3],
     start: [Lanes<W>; 2],
     end_x: Lanes<W>,
     duration: Lanes<W>,
-    phi: Lanes<W>,
     phi_sc: [Lanes<W>; 2],
+    phi: Lanes<W>,
     elbow: Lanes<W>,
-    path_end: Lanes<W>,
-    dt: Lanes<W>,
-    h: Lanes<W>,
-    n_steps: Lanes<W>,
-    kp: [Lanes<W>; 3],
-    kd: [Lanes<W>; 3],
-    /// Joint torque limits (0: none), N·m.
-    limit: [Lanes<W>; 3],
-    /// The torque an `external` controller holds (before the limits), N·m.
-    ext: [Lanes<W>; 3],
-    /// The accommodation from outside, m ([`Batch::set_offset`]).
-    offset: [Lanes<W>; 2],
-    /// Whether some lane's offset is nonzero.
-    has_offset: bool,
     alpha: [Lanes<W>; 2],
     beta0: [Lanes<W>; 2],
     beta1: [Lanes<W>; 2],
     beta2: [Lanes<W>; 2],
     decay: Lanes<W>,
     rate_gain: Lanes<W>,
+    fhat: [Lanes<W>; 2],
+    r_beta: [Lanes<W>; 2],
     /// The adaptive law, per lane.
     law: AdaptiveLaw<Lanes<W>>,
+    adapt: AdaptiveState<Lanes<W>>,
+    /// The torque an `external` controller holds (before the limits), N·m.
+    ext: [Lanes<W>; 3],
+    /// The accommodation from outside, m ([`Batch::set_offset`]).
+    offset: [Lanes<W>; 2],
+    kp: [Lanes<W>; 3],
+    kd: [Lanes<W>; 3],
+    /// Joint torque limits (0: none), N·m.
+    limit: [Lanes<W>; 3],
     m_decay: Lanes<W>,
     m_rate_gain: Lanes<W>,
-    // State.
-    x: [Lanes<W>; 6],
-    /// Control step k (an integer in an f64).
-    k: Lanes<W>,
-    cmd: [Lanes<W>; 3],
-    tau_prev: [Lanes<W>; 3],
-    /// 1 where this step's command was saturated.
-    saturated: Lanes<W>,
-    point: PlantPoint<Lanes<W>>,
-    shifts: Lanes<W>,
-    fhat: [Lanes<W>; 2],
-    adapt: AdaptiveState<Lanes<W>>,
     m_fhat: [Lanes<W>; 2],
-    failures: Lanes<W>,
+    path_end: Lanes<W>,
     acc: MetricsAcc<Lanes<W>>,
-    // The record of the current step.
     r_tip_des: [Lanes<W>; 2],
     r_tip_cmd: [Lanes<W>; 2],
     r_q_cmd: [Lanes<W>; 3],
     r_force: [Lanes<W>; 2],
     r_force_bk: [Lanes<W>; 2],
     r_xf: [Lanes<W>; 2],
-    r_beta: [Lanes<W>; 2],
     r_depth_err: Lanes<W>,
+    /// Each lane's arm (for the plastic impact, a rare per-lane path).
+    arms: [Arm; W],
+    /// The job in each lane (None: idle).
+    job: [Option<usize>; W],
+    /// A lane's failure during the current step (the first only).
+    err: [Option<Error>; W],
 }
 
 impl<const W: usize> Batch<W> {
