@@ -145,9 +145,11 @@ impl<J: Jobs> LaneKernel for Kernel<'_, J> {
 }
 
 /// W digs in lockstep: per-lane parameters and state, structure of arrays.
-// Hot first, in the order a step reads them: what every controller
-// reads, then each controller's own, then the cold. Between the calls of
-// a fleet stepped a period a call, the batch is streamed from memory.
+// Hot first, in about the order a step reads them (the accommodation of
+// a compliance controller comes before the PD's command, so its fields sit
+// between the path and the gains), then what a step does not read. Between
+// the calls of a fleet stepped a period a call, the batch is streamed from
+// memory.
 #[repr(C)]
 pub struct Batch<const W: usize> {
     kind: ControllerKind,
