@@ -158,6 +158,8 @@ pub struct Batch<const W: usize> {
     has_offset: bool,
     /// Whether some lane has failed since its lanes were last retired.
     failed: bool,
+    // What every step reads: the held command, time, state, arm, soil,
+    // the end-of-step point and the path.
     cmd: [Lanes<W>; 3],
     h: Lanes<W>,
     /// Control step k (an integer in an f64).
@@ -183,6 +185,8 @@ pub struct Batch<const W: usize> {
     phi_sc: [Lanes<W>; 2],
     phi: Lanes<W>,
     elbow: Lanes<W>,
+    // Each controller's own: compliance, adaptive, external, and the
+    // accommodation from outside.
     alpha: [Lanes<W>; 2],
     beta0: [Lanes<W>; 2],
     beta1: [Lanes<W>; 2],
@@ -198,6 +202,8 @@ pub struct Batch<const W: usize> {
     ext: [Lanes<W>; 3],
     /// The accommodation from outside, m ([`Batch::set_offset`]).
     offset: [Lanes<W>; 2],
+    // The PD's gains and limits, the metric filter, the metrics and the
+    // record of the step.
     kp: [Lanes<W>; 3],
     kd: [Lanes<W>; 3],
     /// Joint torque limits (0: none), N·m.
@@ -214,6 +220,7 @@ pub struct Batch<const W: usize> {
     r_force_bk: [Lanes<W>; 2],
     r_xf: [Lanes<W>; 2],
     r_depth_err: Lanes<W>,
+    // Not read by a step.
     /// Each lane's arm (for the plastic impact, a rare per-lane path).
     arms: [Arm; W],
     /// The job in each lane (None: idle).
