@@ -696,7 +696,8 @@ static void print_metrics(const Params *p, const char *ctrl, const Metrics *m, i
 
 static int usage(void)
 {
-    fprintf(stderr, "usage: excav_ref pd|compliance [--csv FILE] [--precise] [--bench N] [--depth M]\n");
+    fprintf(stderr, "usage: excav_ref pd|compliance [--csv FILE] [--precise] [--bench N] [--depth M]"
+                    " [--kx-scale S]\n");
     return 2;
 }
 
@@ -706,6 +707,7 @@ int main(int argc, char **argv)
     Metrics m;
     const char *csv = NULL, *ctrl;
     double depth = 0.15; /* --depth: test knob (soil entry / exit paths) */
+    double kx_scale = 1.0; /* --kx-scale: test knob (K_x of excav_lanes' lane l) */
     int precise = 0, bench = 0, i, comp;
 
     if (argc < 2)
@@ -726,11 +728,15 @@ int main(int argc, char **argv)
             bench = atoi(argv[++i]);
         else if (strcmp(argv[i], "--depth") == 0 && i + 1 < argc)
             depth = atof(argv[++i]);
+        else if (strcmp(argv[i], "--kx-scale") == 0 && i + 1 < argc)
+            kx_scale = atof(argv[++i]);
         else
             return usage();
     }
     init_params(&p, comp);
     p.y_path = p.ground_y - depth;
+    if (kx_scale != 1.0)
+        p.Kx *= kx_scale;
 
     if (bench > 0) {
         double *ns = malloc(2 * sizeof(double) * (size_t)bench), *cs, med, cmed;

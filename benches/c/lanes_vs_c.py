@@ -10,8 +10,14 @@ soil.k_x=*1 --samples N --threads 1 --lanes L`, i.e. N copies of the same dig,
 divided by N x 70,001 steps (set-up and summary included, so a little
 pessimistic for excav).
 
+A `--lanes` item `N:ISA` runs `--lanes N --isa ISA` (e.g. `2:sse2`, the
+baseline kernel on an AVX2 machine). `--lockstep` adds columns for the
+hand-written C lockstep builds of excav_lanes.c (`excav_lanes_<NAME> CTRL
+--bench 5`, its median CPU time per dig-step), in the same rounds.
+
     make -C benches/c && cargo build --release -p excav-cli
-    python3 benches/c/lanes_vs_c.py [--samples 48] [--rounds 3] [--lanes 1,4,8]
+    python3 benches/c/lanes_vs_c.py [--samples 48] [--rounds 3] [--lanes 1,4,8,2:sse2]
+        [--lockstep avx2_w4,sse2_w2]
 """
 
 import argparse
@@ -41,21 +47,31 @@ def main() -> None:
     ap.add_argument("--controllers", default="pd,compliance")
     ap.add_argument("--excav", default=str(HERE.parents[1] / "target/release/excav"))
     ap.add_argument("--c", default=str(HERE / "excav_ref"))
+    ap.add_argument("--lockstep", default="", help="C lockstep builds, e.g. avx2_w4,sse2_w2")
     a = ap.parse_args()
     lanes = a.lanes.split(",")
-    print("| round | controller | scalar C | " + " | ".join(f"excav --lanes {n}" for n in lanes) + " |")
-    print("|---|---|---|" + "---|" * len(lanes))
+    lock = [b for b in a.lockstep.split(",") if b]
+    if lock:
+        subprocess.run(["make", "-s", "-C", str(HERE)] + [f"excav_lanes_{b}" for b in lock],
+                       check=True)
+    heads = [f"C lockstep {b}" for b in lock] + [f"excav --lanes {n}" for n in lanes]
+    print("| round | controller | scalar C | " + " | ".join(heads) + " |")
+    print("|---|---|---|" + "---|" * len(heads))
     seen: dict[str, list[list[float]]] = {}
     for r in range(a.rounds):
         for ctrl in a.controllers.split(","):
             _, out = cpu_seconds([a.c, ctrl, "--bench", "5"])
             c = float(re.search(r"cpu time median ([0-9.]+)", out).group(1))
             row = [c]
+            for b in lock:
+                _, out = cpu_seconds([str(HERE / f"excav_lanes_{b}"), ctrl, "--bench", "5"])
+                row.append(float(re.search(r"cpu time median ([0-9.]+)", out).group(1)))
             for n in lanes:
+                width, _, isa = n.partition(":")
                 t, _ = cpu_seconds([
                     a.excav, "sweep", "--scenario", "paper-moving", "--vary", "soil.k_x=*1",
                     "--samples", str(a.samples), "--controllers", ctrl, "--threads", "1",
-                    "--lanes", n,
+                    "--lanes", width, "--isa", isa or "auto",
                 ])
                 row.append(t / (a.samples * STEPS) * 1e9)
             seen.setdefault(ctrl, []).append(row)
