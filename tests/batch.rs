@@ -95,6 +95,28 @@ fn every_lane_record_and_metric_is_the_scalar_dig() {
     }
 }
 
+#[test]
+fn lanes_never_loaded_step_on_as_idle_copies_of_the_first_dig() {
+    // One dig in a batch of 8: the seven other lanes (never loaded) are
+    // that dig, idle (they never end), not `new`'s zeros, which would fail
+    // every check of the step and take its rare paths every step.
+    let sc = &scenarios(1, 5, ControllerKind::Compliance)[0];
+    let (recs, out) = scalar(sc);
+    let mut b = Batch::<8>::new(ControllerKind::Compliance, 1);
+    b.load(2, 0, &build(sc));
+    for (k, rec) in recs.iter().enumerate() {
+        if k > 0 {
+            b.step();
+        }
+        for i in 0..8 {
+            assert_eq!(b.record(i), *rec, "lane {i} step {k}");
+            assert_eq!(b.is_busy(i), i == 2, "lane {i}");
+        }
+    }
+    assert_eq!(Ok(b.metrics(2)), out);
+    assert!(b.has_ended(2));
+}
+
 /// Jobs from a list of scenarios, results by index.
 struct List {
     scs: Vec<Scenario>,

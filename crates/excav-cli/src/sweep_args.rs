@@ -27,6 +27,10 @@ Options:
                          one register's worth (2, 4 or 8). Digs the lane kernel does not cover run
                          one at a time. The output is the same bytes for any value
                          [default: auto]
+  --isa NAME|auto        the instruction set of the lane kernel: sse2 (the x86-64
+                         baseline), avx2 or avx512, one this CPU runs; for timing the
+                         narrower kernels side by side (the output is the same bytes)
+                         [default: auto, the widest]
   --vary KEY=DIST        a varied parameter (repeatable; replaces the default set)
                          DIST: NUMBER | uniform(a,b) | normal(mu,sigma) | lognormal(mu,sigma)
                                | choice(v1,v2,...), or *DIST to multiply the scenario's value
@@ -127,6 +131,7 @@ pub fn parse(rest: Vec<String>) -> Result<Command, Usage> {
         by: None,
         resume: false,
     };
+    let (mut lanes, mut isa) = ("auto".to_owned(), "auto".to_owned());
     while let Some((flag, inline)) = t.next_item() {
         match flag.as_str() {
             "-h" | "--help" => return Ok(Command::Help(help)),
@@ -159,11 +164,8 @@ pub fn parse(rest: Vec<String>) -> Result<Command, Usage> {
                 let n = parse_u64_min1(&flag, &t.value(&flag, inline)?, help)?;
                 a.threads = Some(n.min(1024) as usize);
             }
-            "--lanes" => {
-                let v = t.value(&flag, inline)?;
-                a.lanes = excav_core::sweep::Lanes::parse("--lanes", &v)
-                    .map_err(|e| usage(e.to_string(), help))?;
-            }
+            "--lanes" => lanes = t.value(&flag, inline)?,
+            "--isa" => isa = t.value(&flag, inline)?,
             "--vary" => a.vary.push(t.value(&flag, inline)?),
             "--range" => a.range = Some(parse_range(&t.value(&flag, inline)?, help)?),
             "--csv" => a.csv = Some(PathBuf::from(t.value(&flag, inline)?)),
@@ -177,6 +179,8 @@ pub fn parse(rest: Vec<String>) -> Result<Command, Usage> {
             p => return Err(usage(format!("unexpected argument {}", echo(p)), help)),
         }
     }
+    a.lanes = excav_core::sweep::Lanes::parse_on("--lanes", &lanes, "--isa", &isa)
+        .map_err(|e| usage(e.to_string(), help))?;
     if a.resume && a.csv.is_none() {
         return Err(usage(
             "--resume continues the partial file of --csv FILE.csv: give the same --csv",

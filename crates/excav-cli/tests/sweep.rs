@@ -153,6 +153,8 @@ fn bad_input_is_refused_with_a_clear_message() {
         (vec!["--seed", "-1"], "--seed"),
         (vec!["--lanes", "3"], "auto, 1, 2, 4, 8 or 16"),
         (vec!["--lanes", "wide"], "--lanes"),
+        (vec!["--isa", "avx9"], "\"avx9\" for --isa"),
+        (vec!["--isa", "SSE2"], "an instruction set this CPU runs"),
     ] {
         let mut a = vec!["sweep", "--csv", &csv];
         a.extend(args.iter());
@@ -228,6 +230,12 @@ fn golden_sweeps_are_reproduced_byte_for_byte() {
             let extra = [args, &["--lanes", lanes][..]].concat();
             let got = sweep_csv(&d, &format!("l{lanes}-{name}"), &extra);
             assert!(got == want, "{name}: --lanes {lanes}");
+        }
+        // Every instruction set this CPU runs, narrowed with --isa.
+        for isa in excav_core::lanes::Isa::ALL.iter().filter(|i| i.available()) {
+            let extra = [args, &["--isa", isa.name()][..]].concat();
+            let got = sweep_csv(&d, &format!("i{}-{name}", isa.name()), &extra);
+            assert!(got == want, "{name}: --isa {}", isa.name());
         }
         for threads in ["1", "2"] {
             let extra = [args, &["--threads", threads, "--range", "0..5"][..]].concat();
@@ -324,4 +332,47 @@ fn progress_lines_on_a_non_terminal_only_when_asked() {
     assert_eq!(body(&with.stdout), body(&quiet.stdout));
     let both = excav(&[&short[..], &["--progress", "--quiet"]].concat());
     assert!(both.stderr.is_empty());
+}
+
+#[test]
+fn isa_narrows_the_lane_kernel_and_the_report_says_so() {
+    // `--isa` picks the kernel; `auto` lanes are one register of it.
+    let base = excav_core::lanes::Isa::Baseline;
+    for (extra, want) in [
+        (
+            vec!["--isa", base.name()],
+            format!("x {} lanes, {}", base.register_lanes().max(2), base.name()),
+        ),
+        (
+            vec!["--lanes", "8", "--isa", base.name()],
+            format!("x 8 lanes, {}", base.name()),
+        ),
+        (
+            vec!["--lanes", "1", "--isa", base.name()],
+            "x 1 lane (scalar)".to_owned(),
+        ),
+        (
+            vec!["--isa", "auto"],
+            format!("x {}", excav_core::sweep::Lanes::auto().describe()),
+        ),
+    ] {
+        let o = excav(
+            &[
+                &["sweep", "--quiet", "--controllers", "pd"][..],
+                &SHORT,
+                &extra,
+            ]
+            .concat(),
+        );
+        let out = String::from_utf8(o.stdout).unwrap();
+        assert!(
+            o.status.success(),
+            "{extra:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert!(
+            out.lines().next().unwrap().contains(&want),
+            "{extra:?}: {out}"
+        );
+    }
 }

@@ -227,6 +227,8 @@ pub struct Batch<const W: usize> {
     job: [Option<usize>; W],
     /// A lane's failure during the current step (the first only).
     err: [Option<Error>; W],
+    /// The lanes never loaded, a bit each (see [`Batch::load`]).
+    fresh: u32,
 }
 
 impl<const W: usize> Batch<W> {
@@ -245,6 +247,7 @@ impl<const W: usize> Batch<W> {
             substeps,
             job: [None; W],
             err: std::array::from_fn(|_| None),
+            fresh: if W >= 32 { u32::MAX } else { (1u32 << W) - 1 },
             failed: false,
             arms: [arm; W],
             arm: ArmCoeffs::from_fn(|_| *arm.coeffs()),
@@ -350,6 +353,16 @@ impl<const W: usize> Batch<W> {
     /// Puts the simulator `sim` (covered by the lane kernel, of this batch's
     /// controller and substeps, at any step) into lane `i` as job `id`.
     pub fn load(&mut self, i: usize, id: usize, sim: &Simulator) {
+        self.fresh &= !(1 << i);
+        // The lanes never loaded become idle copies of this dig: left at
+        // `new`'s zeros (no arm, no path) they would fail every check of
+        // the step and send the batch down every rare path, every step (a
+        // batch of one dig in 16 lanes ran 6x the instructions of four).
+        let fresh = std::mem::take(&mut self.fresh);
+        for j in (0..W).filter(|j| fresh & (1 << j) != 0) {
+            self.load(j, id, sim);
+            self.idle(j);
+        }
         debug_assert!(lane_kernel_covers(sim) && sim.ctrl.kind() == self.kind);
         debug_assert_eq!(sim.cfg.substeps, self.substeps);
         let set = |l: &mut Lanes<W>, v: f64| l.set_lane(i, v);

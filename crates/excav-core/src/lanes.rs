@@ -460,6 +460,11 @@ impl Isa {
         Isa::Baseline
     }
 
+    /// The instruction set that [`Isa::name`] prints as `name`, if any.
+    pub fn named(name: &str) -> Option<Isa> {
+        Isa::ALL.into_iter().find(|i| i.name() == name)
+    }
+
     /// Whether this CPU runs it.
     pub fn available(self) -> bool {
         self <= Isa::detect()

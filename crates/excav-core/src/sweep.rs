@@ -631,6 +631,41 @@ impl Lanes {
         }
     }
 
+    /// As [`Lanes::parse`] (`text` under `key`), compiled for the
+    /// instruction set named `isa` (under `isa_key`): `"auto"` is the
+    /// widest this CPU runs, otherwise a name of [`Isa::name`] that this CPU
+    /// runs (`"sse2"` narrows an AVX2 machine's kernel to the baseline), and
+    /// `auto` lanes are then one register of it. The scalar loop (width 1)
+    /// ignores it.
+    pub fn parse_on(key: &str, text: &str, isa_key: &str, isa: &str) -> Result<Lanes> {
+        let mut lanes = Self::parse(key, text)?;
+        if isa == "auto" {
+            return Ok(lanes);
+        }
+        let runs: Vec<&str> = Isa::ALL
+            .into_iter()
+            .filter(|i| i.available())
+            .map(Isa::name)
+            .collect();
+        let set = match Isa::named(isa) {
+            Some(i) if i.available() => i,
+            _ => {
+                let allowed = format!(
+                    "auto, or an instruction set this CPU runs: {}",
+                    runs.join(", ")
+                );
+                return Err(Error::invalid(isa_key, isa, &allowed));
+            }
+        };
+        if lanes.width > 1 {
+            if text == "auto" {
+                lanes.width = set.register_lanes().clamp(2, 16);
+            }
+            lanes.isa = set;
+        }
+        Ok(lanes)
+    }
+
     /// How a report prints it: "8 lanes, avx2" or "1 lane (scalar)".
     pub fn describe(&self) -> String {
         if self.width == 1 {
