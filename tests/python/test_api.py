@@ -15,6 +15,7 @@ import concurrent.futures as cf
 import gc
 import math
 import pickle
+import platform
 import subprocess
 import sys
 import threading
@@ -597,9 +598,19 @@ def test_sweep_lanes_give_the_same_result_and_reject_bad_widths(short):
         assert excav.sweep(short, lanes=lanes, **kw) == scalar, lanes
     with cf.ThreadPoolExecutor(2) as ex:
         assert excav.sweep(short, lanes=4, executor=ex, shards=3, **kw) == scalar
-    for bad in (3, 0, "wide", True, 2.0):
+    for bad in (3, 0, "wide", True, 2.0, "4:sse2"):
         with pytest.raises(excav.ParameterError, match="lanes"):
             excav.sweep(short, lanes=bad, **kw)
+    # The baseline kernel (every x86-64 CPU runs it) gives the same result,
+    # locally and on an executor; an unknown or unavailable set is refused.
+    base = "sse2" if platform.machine().lower() in ("x86_64", "amd64") else "portable"
+    for lanes in (2, "auto"):
+        assert excav.sweep(short, lanes=lanes, isa=base, **kw) == scalar, lanes
+    with cf.ThreadPoolExecutor(2) as ex:
+        assert excav.sweep(short, isa=base, executor=ex, shards=3, **kw) == scalar
+    for bad in ("avx9", "SSE2", 2, "sse2:x"):
+        with pytest.raises(excav.ParameterError, match="isa"):
+            excav.sweep(short, isa=bad, **kw)
 
 
 def test_sweep_vary_forms_agree(short):

@@ -356,8 +356,8 @@ impl<const W: usize> Batch<W> {
         self.fresh &= !(1 << i);
         // The lanes never loaded become idle copies of this dig: left at
         // `new`'s zeros (no arm, no path) they would fail every check of
-        // the step and send the batch down every rare path, every step (a
-        // batch of one dig in 16 lanes ran 6x the instructions of four).
+        // the step and send the batch down every rare path, every step
+        // (one dig in four lanes ran 4x a full batch's instructions).
         let fresh = std::mem::take(&mut self.fresh);
         for j in (0..W).filter(|j| fresh & (1 << j) != 0) {
             self.load(j, id, sim);

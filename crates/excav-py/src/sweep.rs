@@ -178,7 +178,9 @@ fn run_spec(
     mut csv: Option<&mut SweepCsv>,
     token: Option<u64>,
 ) -> PyResult<Vec<Row>> {
-    let lanes = Lanes::parse("lanes", lanes).map_err(|e| to_py(py, e))?;
+    // "WIDTH" or "WIDTH:ISA" (the Python wrapper's `lanes=` and `isa=`).
+    let (width, isa) = lanes.split_once(':').unwrap_or((lanes, "auto"));
+    let lanes = Lanes::parse_on("lanes", width, "isa", isa).map_err(|e| to_py(py, e))?;
     let cancel = AtomicBool::new(false);
     let done = AtomicU64::new(0);
     let total = spec.range.1 - spec.range.0;

@@ -33,7 +33,8 @@ def _run_shard(
 ) -> List[Sample]:
     """Runs samples ``start..end`` of the sweep (scenario text, ``KEY=DIST``
     specs, controller names, total samples, seed) on ``threads`` threads of
-    ``lanes`` digs in lockstep ("auto" or a width). ``token`` names the
+    ``lanes`` digs in lockstep ("auto" or a width, optionally ":ISA", the
+    lane kernel's instruction set). ``token`` names the
     sweep, whose caller stops the shards running in its own process with
     ``_excav._cancel_sweep(token)`` (elsewhere it has no effect).
 

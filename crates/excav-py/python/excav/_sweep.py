@@ -59,13 +59,19 @@ def _bounds(samples: int, shards: int) -> List[Tuple[int, int]]:
     return [(a, b) for a, b in zip(cuts, cuts[1:]) if b > a]
 
 
-def _lanes(lanes: Union[int, str]) -> str:
-    """``lanes`` as the core reads it: "auto" or a width (checked there)."""
-    if isinstance(lanes, bool) or not isinstance(lanes, (int, str)):
+def _lanes(lanes: Union[int, str], isa: str = "auto") -> str:
+    """``lanes`` and ``isa`` as the core reads them: "WIDTH:ISA", the width
+    "auto" or a number and the instruction set "auto" or a name (both
+    checked there)."""
+    if isinstance(lanes, bool) or not isinstance(lanes, (int, str)) or ":" in str(lanes):
         raise _excav.ParameterError(
             f"lanes: expected \"auto\" or one of 1, 2, 4, 8, 16, got {lanes!r}"
         )
-    return str(lanes)
+    if not isinstance(isa, str) or ":" in isa:
+        raise _excav.ParameterError(
+            f"isa: expected \"auto\" or an instruction set name such as \"sse2\", got {isa!r}"
+        )
+    return f"{lanes}:{isa}"
 
 
 class ProgressBar:
@@ -154,6 +160,7 @@ def sweep(
     controllers: Union[str, Sequence[str]] = ("pd", "compliance"),
     threads: Optional[int] = None,
     lanes: Union[int, str] = "auto",
+    isa: str = "auto",
     executor: Optional[cf.Executor] = None,
     shards: Optional[int] = None,
     timeout: Optional[float] = None,
@@ -177,6 +184,10 @@ def sweep(
       ``"auto"`` (one register's worth on the widest instruction set the
       CPU has), or 1 (the scalar loop), 2, 4, 8 or 16. Digs the lane kernel
       does not cover run one at a time; the result is the same for any value.
+    - ``isa``: the lane kernel's instruction set, ``"auto"`` (the widest the
+      CPU has) or one it runs: ``"sse2"`` (the x86-64 baseline), ``"avx2"``,
+      ``"avx512"``; ``lanes="auto"`` is then one register of it. For timing
+      the kernels side by side: the result is the same for any value.
     - ``executor``: any ``concurrent.futures.Executor`` (thread or process
       pool, ``dask.distributed.Client.get_executor()``, ``excav.executors.RayExecutor()``): the
       sweep is cut into ``shards`` index ranges (default 4 per worker, or 8)
@@ -213,7 +224,7 @@ def sweep(
     seed = _int("seed", seed, 0, 2**64 - 1)
     if threads is not None:
         threads = _int("threads", threads, 1, 1024)
-    lanes = _lanes(lanes)
+    lanes = _lanes(lanes, isa)
     report = _progress(progress)
     if executor is None:
         if shards is not None:
