@@ -396,12 +396,13 @@ INLINE void mass_matrix(const Params *p, const Trig *t, double M[6])
     M[0] = A00 + 2.0 * (A01 + A02) + M[3];
 }
 
-/* excav_ref's dyn_eval with in_soil a per-lane 0/1: the B+K force, the
- * ratchet and the added mass are computed in every lane and selected (the
- * carried mass is 0 in the lanes above the ground: adding the zero terms
- * leaves M and r as they are, so the bits are the scalar code's) */
-INLINE void dyn_eval(const Params *p, double Kx, const Trig *t, double v0, double v1,
-                     double v2, double env_x, double env_y, double in_soil, Dyn *d)
+typedef struct {
+    double M00, M01, M02, M11, M12, M22, r0, r1, r2;
+    double Jx0, Jx1, Jx2, Jy0, Jy1, Jy2, ax, ay, fbx, fby, tx, ty;
+} Arm;
+
+/* the arm evaluation's first half: H, c, G (the rhs bias), the tip, J, a = Jdot qdot */
+INLINE void arm_hcg(const Params *p, const Trig *t, double v0, double v1, double v2, Arm *o)
 {
     const double c0 = t->c0, s0 = t->s0, c1 = t->c1, s1 = t->s1, c2 = t->c2, s2 = t->s2;
     const double s10 = s1 * c0 - c1 * s0;
@@ -410,30 +411,36 @@ INLINE void dyn_eval(const Params *p, double Kx, const Trig *t, double v0, doubl
     const double w0 = v0, w1 = v0 + v1, w2 = w1 + v2;
     const double ww0 = w0 * w0, ww1 = w1 * w1, ww2 = w2 * w2;
     double Mm[6];
-    double M00, M01, M02, M11, M12, M22;
     mass_matrix(p, t, Mm);
-    M00 = Mm[0]; M01 = Mm[1]; M02 = Mm[2]; M11 = Mm[3]; M12 = Mm[4]; M22 = Mm[5];
+    o->M00 = Mm[0]; o->M01 = Mm[1]; o->M02 = Mm[2];
+    o->M11 = Mm[3]; o->M12 = Mm[4]; o->M22 = Mm[5];
+    {
+        const double S01 = p->W01 * s10, S02 = p->W02 * s20, S12 = p->W12 * s21;
+        const double u0 = -(S01 * ww1 + S02 * ww2);
+        const double u1 = S01 * ww0 - S12 * ww2;
+        const double u2 = S02 * ww0 + S12 * ww1;
+        const double C2 = u2, C1 = u1 + C2, C0 = u0 + C1;
+        const double g2 = p->w2 * c2, g1 = p->w1 * c1 + g2, g0 = p->w0 * c0 + g1;
+        const double lx0 = p->L1 * c0, lx1 = p->L2 * c1, lx2 = p->L3 * c2;
+        const double ly0 = p->L1 * s0, ly1 = p->L2 * s1, ly2 = p->L3 * s2;
+        const double tx = lx0 + lx1 + lx2, ty = ly0 + ly1 + ly2;
+        o->Jx2 = -ly2; o->Jx1 = -(ly1 + ly2); o->Jx0 = -ty;
+        o->Jy2 = lx2; o->Jy1 = lx1 + lx2; o->Jy0 = tx;
+        o->ax = -(lx0 * ww0 + lx1 * ww1 + lx2 * ww2);
+        o->ay = -(ly0 * ww0 + ly1 * ww1 + ly2 * ww2);
+        o->r0 = C0 + p->g * g0; o->r1 = C1 + p->g * g1; o->r2 = C2 + p->g * g2;
+        o->tx = tx; o->ty = ty;
+    }
+}
 
-    const double S01 = p->W01 * s10, S02 = p->W02 * s20, S12 = p->W12 * s21;
-    const double u0 = -(S01 * ww1 + S02 * ww2);
-    const double u1 = S01 * ww0 - S12 * ww2;
-    const double u2 = S02 * ww0 + S12 * ww1;
-    const double C2 = u2, C1 = u1 + C2, C0 = u0 + C1;
-    const double g2 = p->w2 * c2, g1 = p->w1 * c1 + g2, g0 = p->w0 * c0 + g1;
-
-    const double lx0 = p->L1 * c0, lx1 = p->L2 * c1, lx2 = p->L3 * c2;
-    const double ly0 = p->L1 * s0, ly1 = p->L2 * s1, ly2 = p->L3 * s2;
-    const double tx = lx0 + lx1 + lx2, ty = ly0 + ly1 + ly2;
-    const double Jx2 = -ly2, Jx1 = -(ly1 + ly2), Jx0 = -ty;
-    const double Jy2 = lx2, Jy1 = lx1 + lx2, Jy0 = tx;
-    const double ax = -(lx0 * ww0 + lx1 * ww1 + lx2 * ww2);
-    const double ay = -(ly0 * ww0 + ly1 * ww1 + ly2 * ww2);
-
-    double r0 = C0 + p->g * g0, r1 = C1 + p->g * g1, r2 = C2 + p->g * g2;
-
+/* its second half: the B+K force with the ratchet, the added mass */
+INLINE void arm_soil(const Params *p, double Kx, double v0, double v1, double v2,
+                     double env_x, double env_y, double in_soil, Arm *o)
+{
+    const double Jx0 = o->Jx0, Jx1 = o->Jx1, Jx2 = o->Jx2;
+    const double Jy0 = o->Jy0, Jy1 = o->Jy1, Jy2 = o->Jy2;
+    const double tx = o->tx, ty = o->ty;
     const bool soil = in_soil != 0.0;
-    /* B+K with the passivity ratchet (stage velocity); off in a stage above
-     * the ground (exit_rule = stage) */
     const bool ex = p->exit_stage != 0;
     const bool bk = soil & !(ex & !(ty < p->ground_y));
     const double rdx = Jx0 * v0 + Jx1 * v1 + Jx2 * v2;
@@ -444,31 +451,44 @@ INLINE void dyn_eval(const Params *p, double Kx, const Trig *t, double v0, doubl
     const double fby1 = fby0 * rdy < 0.0 ? 0.0 : fby0;
     const double fbx2 = rdx > 0.0 ? 0.0 : fbx1;
     const double fbx = bk ? fbx2 : 0.0, fby = bk ? fby1 : 0.0;
-    /* added mass J^T Ms J (zero mass outside the soil) */
-    const double pmx = p->mx, pmy = p->my; /* loaded in every lane */
+    const double pmx = p->mx, pmy = p->my;
     const double mx = soil ? pmx : 0.0, my = soil ? pmy : 0.0;
     {
         const double mJx0 = mx * Jx0, mJx1 = mx * Jx1, mJx2 = mx * Jx2;
         const double mJy0 = my * Jy0, mJy1 = my * Jy1, mJy2 = my * Jy2;
-        M00 += mJx0 * Jx0 + mJy0 * Jy0;
-        M01 += mJx0 * Jx1 + mJy0 * Jy1;
-        M02 += mJx0 * Jx2 + mJy0 * Jy2;
-        M11 += mJx1 * Jx1 + mJy1 * Jy1;
-        M12 += mJx1 * Jx2 + mJy1 * Jy2;
-        M22 += mJx2 * Jx2 + mJy2 * Jy2;
+        o->M00 += mJx0 * Jx0 + mJy0 * Jy0;
+        o->M01 += mJx0 * Jx1 + mJy0 * Jy1;
+        o->M02 += mJx0 * Jx2 + mJy0 * Jy2;
+        o->M11 += mJx1 * Jx1 + mJy1 * Jy1;
+        o->M12 += mJx1 * Jx2 + mJy1 * Jy2;
+        o->M22 += mJx2 * Jx2 + mJy2 * Jy2;
     }
     {
-        const double Xx = mx * ax + fbx, Xy = my * ay + fby;
-        r0 += Jx0 * Xx + Jy0 * Xy;
-        r1 += Jx1 * Xx + Jy1 * Xy;
-        r2 += Jx2 * Xx + Jy2 * Xy;
+        const double Xx = mx * o->ax + fbx, Xy = my * o->ay + fby;
+        o->r0 += Jx0 * Xx + Jy0 * Xy;
+        o->r1 += Jx1 * Xx + Jy1 * Xy;
+        o->r2 += Jx2 * Xx + Jy2 * Xy;
     }
-    ldl3(M00, M01, M02, M11, M12, M22, d);
-    d->r0 = r0; d->r1 = r1; d->r2 = r2;
-    d->Jx0 = Jx0; d->Jx1 = Jx1; d->Jx2 = Jx2;
-    d->Jy0 = Jy0; d->Jy1 = Jy1; d->Jy2 = Jy2;
-    d->ax = ax; d->ay = ay; d->fbx = fbx; d->fby = fby;
-    d->tx = tx; d->ty = ty;
+    o->fbx = fbx; o->fby = fby;
+}
+
+/* excav_ref's dyn_eval with in_soil a per-lane 0/1: the B+K force, the
+ * ratchet and the added mass are computed in every lane and selected (the
+ * carried mass is 0 in the lanes above the ground: adding the zero terms
+ * leaves M and r as they are, so the bits are the scalar code's); its two
+ * halves are the SPLIT build's arm loops */
+INLINE void dyn_eval(const Params *p, double Kx, const Trig *t, double v0, double v1,
+                     double v2, double env_x, double env_y, double in_soil, Dyn *d)
+{
+    Arm o;
+    arm_hcg(p, t, v0, v1, v2, &o);
+    arm_soil(p, Kx, v0, v1, v2, env_x, env_y, in_soil, &o);
+    ldl3(o.M00, o.M01, o.M02, o.M11, o.M12, o.M22, d);
+    d->r0 = o.r0; d->r1 = o.r1; d->r2 = o.r2;
+    d->Jx0 = o.Jx0; d->Jx1 = o.Jx1; d->Jx2 = o.Jx2;
+    d->Jy0 = o.Jy0; d->Jy1 = o.Jy1; d->Jy2 = o.Jy2;
+    d->ax = o.ax; d->ay = o.ay; d->fbx = o.fbx; d->fby = o.fby;
+    d->tx = o.tx; d->ty = o.ty;
 }
 
 INLINE void stage(const Params *p, double Kx, double q0, double q1, double q2, double v0,
@@ -483,39 +503,78 @@ INLINE void stage(const Params *p, double Kx, double q0, double q1, double q2, d
                a0, a1, a2);
 }
 
-/* excav_ref's ik, branch-free: *ok = reachable, *gok = the one-atan2 theta1
- * is the principal value (else the caller redoes the lane with two_atan2) */
-INLINE void ik(const Params *p, double x, double y, int two_atan2, double *t1, double *t2,
-               double *t3, double *cp0, double *cp1, double *st2, bool *ok, bool *gok)
+/* excav_ref's ik in two halves (with the one-atan2 theta1; the SPLIT=3
+ * build's two IK loops) */
+INLINE void ik_half1(const Params *p, double x, double y, double *wx_, double *wy_,
+                     double *c2_, double *s2_, double *a_, double *b_, double *t2_, bool *ok)
 {
     const double L1 = p->L1, L2 = p->L2;
     const double wx = x - p->L3c, wy = y - p->L3s;
     const double r2 = wx * wx + wy * wy;
     const double c2 = (r2 - L1 * L1 - L2 * L2) / (2.0 * L1 * L2);
-    const bool up = p->elbow_up != 0;
-    double tt1, tt2, s2, a, b, g;
+    double s2;
     *ok = (c2 >= -1.0) & (c2 <= 1.0);
-    /* elbow up: t2 = -acos(c2), s2 = -sqrt(..) (x * -1 is the negation) */
-    tt2 = ACOS(c2) * p->up_sign;
+    *t2_ = ACOS(c2) * p->up_sign;
     s2 = sqrt((1.0 - c2) * (1.0 + c2)) * p->up_sign;
-    a = L1 + L2 * c2;
-    b = L2 * s2;
-    g = ATAN2(wy * a - wx * b, wx * a + wy * b);
+    *a_ = L1 + L2 * c2;
+    *b_ = L2 * s2;
+    *wx_ = wx; *wy_ = wy; *c2_ = c2; *s2_ = s2;
+}
+
+INLINE void ik_half2(const Params *p, double wx, double wy, double a, double b, double tt2,
+                     double *t1, double *t3, double *cp0, double *cp1, bool *gok)
+{
+    const double L1 = p->L1, L2 = p->L2;
+    const bool up = p->elbow_up != 0;
+    const double r2 = wx * wx + wy * wy;
+    const double g = ATAN2(wy * a - wx * b, wx * a + wy * b);
     {
         const bool gp = g > 0.0, gn = g < 0.0;
         *gok = (up & gp) | (!up & gn);
     }
-    tt1 = two_atan2 ? ATAN2(wy, wx) - ATAN2(b, a) : g;
-    *t1 = tt1;
-    *t2 = tt2;
-    *t3 = p->phi3 - tt1 - tt2;
+    *t1 = g;
+    *t3 = p->phi3 - g - tt2;
     {
         const double ir2 = 1.0 / r2;
         const double c0 = (wx * a + wy * b) * ir2;
         *cp0 = c0;
         *cp1 = (wx - L1 * c0) / L2;
-        *st2 = s2;
     }
+}
+
+/* excav_ref's ik, branch-free: *ok = reachable, *gok = the one-atan2 theta1
+ * is the principal value (else the caller redoes the lane with two_atan2) */
+INLINE void ik(const Params *p, double x, double y, int two_atan2, double *t1, double *t2,
+               double *t3, double *cp0, double *cp1, double *st2, bool *ok, bool *gok)
+{
+    double wx, wy, c2, a, b;
+    ik_half1(p, x, y, &wx, &wy, &c2, st2, &a, &b, t2, ok);
+    ik_half2(p, wx, wy, a, b, *t2, t1, t3, cp0, cp1, gok);
+    if (two_atan2) {
+        *t1 = ATAN2(wy, wx) - ATAN2(b, a);
+        *t3 = p->phi3 - *t1 - *t2;
+    }
+}
+
+/* the compliance filter (F_hat, dF_hat/dt) and Seraji's accommodation
+ * (Eqs. 11, 13) on both axes: updates *fhx, *fhy, gives x_f, y_f */
+INLINE void accommodation(const Params *p, double F_x, double F_y, double *fhx_,
+                          double *fhy_, double *xf, double *yf)
+{
+    double fhx = *fhx_, fhy = *fhy_, dfx, dfy, zx, zy, ex, ey, bx, by;
+    fhx = p->fa * fhx + p->fb * F_x;
+    fhy = p->fa * fhy + p->fb * F_y;
+    dfx = (F_x - fhx) / p->tau_f;
+    dfy = (F_y - fhy) / p->tau_f;
+    zx = fabs(p->b2x * fhx);
+    zy = fabs(p->b2y * fhy);
+    ex = EXP(-zx);
+    ey = EXP(-zy);
+    bx = p->b0x - p->b1x * (2.0 * ex / (1.0 + ex * ex));
+    by = p->b0y - p->b1y * (2.0 * ey / (1.0 + ey * ey));
+    *xf = p->alx * dfx + bx * fhx;
+    *yf = p->aly * dfy + by * fhy;
+    *fhx_ = fhx; *fhy_ = fhy;
 }
 
 /* plastic impact at soil entry (rare: a scalar call per entering lane) */
@@ -605,21 +664,8 @@ INLINE void phase_a(const Params *restrict p, Lanes *restrict S, int l, int k, d
     S->w0[l] = cp1 * kk / p->L1;
     S->w1[l] = -cp0 * kk / p->L2;
     if (comp) {
-        double fhx = S->fhx[l], fhy = S->fhy[l], dfx, dfy, zx, zy, ex, ey, bx, by;
         double cp0c, cp1c, st2c;
-        fhx = p->fa * fhx + p->fb * F_x;
-        fhy = p->fa * fhy + p->fb * F_y;
-        dfx = (F_x - fhx) / p->tau_f;
-        dfy = (F_y - fhy) / p->tau_f;
-        zx = fabs(p->b2x * fhx);
-        zy = fabs(p->b2y * fhy);
-        ex = EXP(-zx);
-        ey = EXP(-zy);
-        bx = p->b0x - p->b1x * (2.0 * ex / (1.0 + ex * ex));
-        by = p->b0y - p->b1y * (2.0 * ey / (1.0 + ey * ey));
-        xf = p->alx * dfx + bx * fhx;
-        yf = p->aly * dfy + by * fhy;
-        S->fhx[l] = fhx; S->fhy[l] = fhy;
+        accommodation(p, F_x, F_y, &S->fhx[l], &S->fhy[l], &xf, &yf);
         ikx = x_d - xf; iky = y_d - yf;
         ik(p, ikx, iky, 0, &qc0, &qc1, &qc2, &cp0c, &cp1c, &st2c, &okc, &gokc);
         gok = true; /* the desired IK's angles are not used under compliance */
@@ -846,120 +892,6 @@ typedef struct {
     /* RK4 */
     double tau[3][W] A64, Q[3][W] A64, V[3][W] A64, B[3][W] A64, a[4][3][W] A64;
 } Tmp;
-
-typedef struct {
-    double M00, M01, M02, M11, M12, M22, r0, r1, r2;
-    double Jx0, Jx1, Jx2, Jy0, Jy1, Jy2, ax, ay, fbx, fby, tx, ty;
-} Arm;
-
-/* dyn_eval's first half: H, c, G (the rhs bias), the tip, J, a = Jdot qdot */
-INLINE void arm_hcg(const Params *p, const Trig *t, double v0, double v1, double v2, Arm *o)
-{
-    const double c0 = t->c0, s0 = t->s0, c1 = t->c1, s1 = t->s1, c2 = t->c2, s2 = t->s2;
-    const double s10 = s1 * c0 - c1 * s0;
-    const double s20 = s2 * c0 - c2 * s0;
-    const double s21 = s2 * c1 - c2 * s1;
-    const double w0 = v0, w1 = v0 + v1, w2 = w1 + v2;
-    const double ww0 = w0 * w0, ww1 = w1 * w1, ww2 = w2 * w2;
-    double Mm[6];
-    mass_matrix(p, t, Mm);
-    o->M00 = Mm[0]; o->M01 = Mm[1]; o->M02 = Mm[2];
-    o->M11 = Mm[3]; o->M12 = Mm[4]; o->M22 = Mm[5];
-    {
-        const double S01 = p->W01 * s10, S02 = p->W02 * s20, S12 = p->W12 * s21;
-        const double u0 = -(S01 * ww1 + S02 * ww2);
-        const double u1 = S01 * ww0 - S12 * ww2;
-        const double u2 = S02 * ww0 + S12 * ww1;
-        const double C2 = u2, C1 = u1 + C2, C0 = u0 + C1;
-        const double g2 = p->w2 * c2, g1 = p->w1 * c1 + g2, g0 = p->w0 * c0 + g1;
-        const double lx0 = p->L1 * c0, lx1 = p->L2 * c1, lx2 = p->L3 * c2;
-        const double ly0 = p->L1 * s0, ly1 = p->L2 * s1, ly2 = p->L3 * s2;
-        const double tx = lx0 + lx1 + lx2, ty = ly0 + ly1 + ly2;
-        o->Jx2 = -ly2; o->Jx1 = -(ly1 + ly2); o->Jx0 = -ty;
-        o->Jy2 = lx2; o->Jy1 = lx1 + lx2; o->Jy0 = tx;
-        o->ax = -(lx0 * ww0 + lx1 * ww1 + lx2 * ww2);
-        o->ay = -(ly0 * ww0 + ly1 * ww1 + ly2 * ww2);
-        o->r0 = C0 + p->g * g0; o->r1 = C1 + p->g * g1; o->r2 = C2 + p->g * g2;
-        o->tx = tx; o->ty = ty;
-    }
-}
-
-/* dyn_eval's second half: the B+K force with the ratchet, the added mass */
-INLINE void arm_soil(const Params *p, double Kx, double v0, double v1, double v2,
-                     double env_x, double env_y, double in_soil, Arm *o)
-{
-    const double Jx0 = o->Jx0, Jx1 = o->Jx1, Jx2 = o->Jx2;
-    const double Jy0 = o->Jy0, Jy1 = o->Jy1, Jy2 = o->Jy2;
-    const double tx = o->tx, ty = o->ty;
-    const bool soil = in_soil != 0.0;
-    const bool ex = p->exit_stage != 0;
-    const bool bk = soil & !(ex & !(ty < p->ground_y));
-    const double rdx = Jx0 * v0 + Jx1 * v1 + Jx2 * v2;
-    const double rdy = Jy0 * v0 + Jy1 * v1 + Jy2 * v2;
-    const double fbx0 = p->Bx * rdx + Kx * (tx - env_x);
-    const double fby0 = p->By * rdy + p->Ky * (ty - env_y);
-    const double fbx1 = fbx0 * rdx < 0.0 ? 0.0 : fbx0;
-    const double fby1 = fby0 * rdy < 0.0 ? 0.0 : fby0;
-    const double fbx2 = rdx > 0.0 ? 0.0 : fbx1;
-    const double fbx = bk ? fbx2 : 0.0, fby = bk ? fby1 : 0.0;
-    const double pmx = p->mx, pmy = p->my;
-    const double mx = soil ? pmx : 0.0, my = soil ? pmy : 0.0;
-    {
-        const double mJx0 = mx * Jx0, mJx1 = mx * Jx1, mJx2 = mx * Jx2;
-        const double mJy0 = my * Jy0, mJy1 = my * Jy1, mJy2 = my * Jy2;
-        o->M00 += mJx0 * Jx0 + mJy0 * Jy0;
-        o->M01 += mJx0 * Jx1 + mJy0 * Jy1;
-        o->M02 += mJx0 * Jx2 + mJy0 * Jy2;
-        o->M11 += mJx1 * Jx1 + mJy1 * Jy1;
-        o->M12 += mJx1 * Jx2 + mJy1 * Jy2;
-        o->M22 += mJx2 * Jx2 + mJy2 * Jy2;
-    }
-    {
-        const double Xx = mx * o->ax + fbx, Xy = my * o->ay + fby;
-        o->r0 += Jx0 * Xx + Jy0 * Xy;
-        o->r1 += Jx1 * Xx + Jy1 * Xy;
-        o->r2 += Jx2 * Xx + Jy2 * Xy;
-    }
-    o->fbx = fbx; o->fby = fby;
-}
-
-/* the IK (excav_ref's, as ik() with two_atan2 = 0) in two halves */
-INLINE void ik_half1(const Params *p, double x, double y, double *wx_, double *wy_,
-                     double *c2_, double *s2_, double *a_, double *b_, double *t2_, bool *ok)
-{
-    const double L1 = p->L1, L2 = p->L2;
-    const double wx = x - p->L3c, wy = y - p->L3s;
-    const double r2 = wx * wx + wy * wy;
-    const double c2 = (r2 - L1 * L1 - L2 * L2) / (2.0 * L1 * L2);
-    double s2;
-    *ok = (c2 >= -1.0) & (c2 <= 1.0);
-    *t2_ = ACOS(c2) * p->up_sign;
-    s2 = sqrt((1.0 - c2) * (1.0 + c2)) * p->up_sign;
-    *a_ = L1 + L2 * c2;
-    *b_ = L2 * s2;
-    *wx_ = wx; *wy_ = wy; *c2_ = c2; *s2_ = s2;
-}
-
-INLINE void ik_half2(const Params *p, double wx, double wy, double a, double b, double tt2,
-                     double *t1, double *t3, double *cp0, double *cp1, bool *gok)
-{
-    const double L1 = p->L1, L2 = p->L2;
-    const bool up = p->elbow_up != 0;
-    const double r2 = wx * wx + wy * wy;
-    const double g = ATAN2(wy * a - wx * b, wx * a + wy * b);
-    {
-        const bool gp = g > 0.0, gn = g < 0.0;
-        *gok = (up & gp) | (!up & gn);
-    }
-    *t1 = g;
-    *t3 = p->phi3 - g - tt2;
-    {
-        const double ir2 = 1.0 / r2;
-        const double c0 = (wx * a + wy * b) * ir2;
-        *cp0 = c0;
-        *cp1 = (wx - L1 * c0) / L2;
-    }
-}
 
 /* loops over the lanes (comp, meas, s: constants after inlining) */
 
@@ -1258,20 +1190,8 @@ INLINE void step_lanes_split(const Params *restrict p, Lanes *restrict S, Tmp *r
     if (comp) {
         LANE_LOOP {
             const double F_x = T->Fx[l], F_y = T->Fy[l];
-            double fhx = S->fhx[l], fhy = S->fhy[l], dfx, dfy, zx, zy, ex, ey, bx, by, xf, yf;
-            fhx = p->fa * fhx + p->fb * F_x;
-            fhy = p->fa * fhy + p->fb * F_y;
-            dfx = (F_x - fhx) / p->tau_f;
-            dfy = (F_y - fhy) / p->tau_f;
-            zx = fabs(p->b2x * fhx);
-            zy = fabs(p->b2y * fhy);
-            ex = EXP(-zx);
-            ey = EXP(-zy);
-            bx = p->b0x - p->b1x * (2.0 * ex / (1.0 + ex * ex));
-            by = p->b0y - p->b1y * (2.0 * ey / (1.0 + ey * ey));
-            xf = p->alx * dfx + bx * fhx;
-            yf = p->aly * dfy + by * fhy;
-            S->fhx[l] = fhx; S->fhy[l] = fhy;
+            double xf, yf;
+            accommodation(p, F_x, F_y, &S->fhx[l], &S->fhy[l], &xf, &yf);
             T->xf[l] = xf; T->yf[l] = yf;
             S->ik_x[l] = T->xd[l] - xf; S->ik_y[l] = T->yd[l] - yf;
         }

@@ -11,9 +11,10 @@ divided by N x 70,001 steps (set-up and summary included, so a little
 pessimistic for excav).
 
 A `--lanes` item `N:ISA` runs `--lanes N --isa ISA` (e.g. `2:sse2`, the
-baseline kernel on an AVX2 machine). `--lockstep` adds columns for the
-hand-written C lockstep builds of excav_lanes.c (`excav_lanes_<NAME> CTRL
---bench 5`, its median CPU time per dig-step), in the same rounds.
+baseline kernel on an AVX2 machine); `--lanes none` runs no excav. `--lockstep`
+adds columns for the hand-written C lockstep builds of excav_lanes.c
+(`excav_lanes_<NAME> CTRL --bench 5`, its median CPU time per dig-step;
+built by make first), in the same rounds.
 
     make -C benches/c && cargo build --release -p excav-cli
     python3 benches/c/lanes_vs_c.py [--samples 48] [--rounds 3] [--lanes 1,4,8,2:sse2]
@@ -49,7 +50,7 @@ def main() -> None:
     ap.add_argument("--c", default=str(HERE / "excav_ref"))
     ap.add_argument("--lockstep", default="", help="C lockstep builds, e.g. avx2_w4,sse2_w2")
     a = ap.parse_args()
-    lanes = a.lanes.split(",")
+    lanes = [] if a.lanes == "none" else a.lanes.split(",")
     lock = [b for b in a.lockstep.split(",") if b]
     if lock:
         subprocess.run(["make", "-s", "-C", str(HERE)] + [f"excav_lanes_{b}" for b in lock],
@@ -60,12 +61,8 @@ def main() -> None:
     seen: dict[str, list[list[float]]] = {}
     for r in range(a.rounds):
         for ctrl in a.controllers.split(","):
-            _, out = cpu_seconds([a.c, ctrl, "--bench", "5"])
-            c = float(re.search(r"cpu time median ([0-9.]+)", out).group(1))
-            row = [c]
-            for b in lock:
-                _, out = cpu_seconds([str(HERE / f"excav_lanes_{b}"), ctrl, "--bench", "5"])
-                row.append(float(re.search(r"cpu time median ([0-9.]+)", out).group(1)))
+            row = [c_bench(a.c, ctrl)]
+            row += [c_bench(str(HERE / f"excav_lanes_{b}"), ctrl) for b in lock]
             for n in lanes:
                 width, _, isa = n.partition(":")
                 t, _ = cpu_seconds([
@@ -83,8 +80,14 @@ def main() -> None:
         print(f"| median | {ctrl} | " + cells(med) + " |")
 
 
+def c_bench(binary: str, ctrl: str) -> float:
+    """A C program's own `--bench 5` figure: median CPU ns per dig-step."""
+    _, out = cpu_seconds([binary, ctrl, "--bench", "5"])
+    return float(re.search(r"cpu time median ([0-9.]+)", out).group(1))
+
+
 def cells(row: list[float]) -> str:
-    """The C's time, then each excav time with its ratio to the C's."""
+    """The scalar C's time, then each other time with its ratio to the C's."""
     c = row[0]
     return f"{c:.1f} ns | " + " | ".join(f"{ns:.1f} ns ({ns / c:.3f}×)" for ns in row[1:])
 

@@ -642,20 +642,17 @@ impl Lanes {
         if isa == "auto" {
             return Ok(lanes);
         }
-        let runs: Vec<&str> = Isa::ALL
-            .into_iter()
-            .filter(|i| i.available())
-            .map(Isa::name)
-            .collect();
-        let set = match Isa::named(isa) {
-            Some(i) if i.available() => i,
-            _ => {
-                let allowed = format!(
-                    "auto, or an instruction set this CPU runs: {}",
-                    runs.join(", ")
-                );
-                return Err(Error::invalid(isa_key, isa, &allowed));
-            }
+        let Some(set) = Isa::named(isa).filter(|i| i.available()) else {
+            let runs: Vec<&str> = Isa::ALL
+                .into_iter()
+                .filter(|i| i.available())
+                .map(Isa::name)
+                .collect();
+            let allowed = format!(
+                "auto, or an instruction set this CPU runs: {}",
+                runs.join(", ")
+            );
+            return Err(Error::invalid(isa_key, isa, &allowed));
         };
         if lanes.width > 1 {
             if text == "auto" {
