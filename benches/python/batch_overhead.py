@@ -4,11 +4,13 @@
 (docs/performance.md, "Batch from Python").
 
 Loops, interleaved round by round on fresh batches of the same lanes
-(paper-moving, `--lanes-n` digs, the default soil distributions): one
+(paper-moving, `--n` digs, the default soil distributions): one
 `step(k)` call; `k` calls of `step()`; and, for `controller="external"`,
 `k` calls of `step(tau=a)` with one preallocated (n, 3) array, against
 `step(k, tau=a)`. The figure is each loop's median over rounds and the ratio
-of the per-period loop to the one call.
+of the per-period loop to the one call, and the median (and range) of each
+round's ratio of its two back-to-back loops, which a guest changing speed
+between rounds moves less.
 
 A Batch keeps current the views a program has taken (it pays for those
 only); every batch here takes the views excav.gym's observation and reward
@@ -60,8 +62,11 @@ def main() -> None:
 
     print(f"lanes {a.n}, {a.steps} control periods a loop, median of {a.rounds} rounds")
     print(f"views taken: {', '.join(views)}")
-    print("| controller | one step(k) (ms) | k × step() (ms) | per call (µs) | ratio |")
-    print("|---|---|---|---|---|")
+    print(
+        "| controller | one step(k) (ms) | k × step() (ms) | per call (µs) | ratio "
+        "| ratio a round: median (range) |"
+    )
+    print("|---|---|---|---|---|---|")
     for ctrl in a.controllers.split(","):
         b0 = fresh(ctrl)
         # External: gravity at the start pose, held (the lanes must run on).
@@ -93,9 +98,13 @@ def main() -> None:
             if not (b.status == excav.Batch.RUNNING).all():
                 raise SystemExit(f"{ctrl}: lanes ended inside the loop; use fewer --steps")
         one, each = (statistics.median(times[k]) for k in ("one", "each"))
+        # Each round's two loops ran back to back: their ratio is steadier
+        # than the ratio of the medians when the guest changes speed.
+        per_round = [e / o for o, e in zip(times["one"], times["each"])]
         print(
             f"| {ctrl} | {one * 1e3:.1f} | {each * 1e3:.1f} | {each / a.steps * 1e6:.1f} "
-            f"| {each / one:.2f}× |"
+            f"| {each / one:.2f}× | {statistics.median(per_round):.2f}× "
+            f"({min(per_round):.2f}–{max(per_round):.2f}) |"
         )
     print(f"(isa {b0.isa}, {b0.lanes} lanes a batch, {b0.threads} threads)")
 

@@ -88,12 +88,13 @@ pub fn run_batch<J: Jobs>(
 #[inline(always)]
 fn put_int_lanes<A, const ALL: bool>(
     on: bool,
-    window: &[A],
+    column: &[A],
+    window: std::ops::Range<usize>,
     running: u32,
     store: impl Fn(&A, usize),
 ) {
     if on {
-        for (j, d) in window.iter().enumerate() {
+        for (j, d) in column[window].iter().enumerate() {
             if ALL || running & (1 << j) != 0 {
                 store(d, j);
             }
@@ -670,19 +671,22 @@ impl<const W: usize> Batch<W> {
         let on = |v: View| kept & v.bit() != 0;
         put_int_lanes::<_, ALL>(
             on(View::Step),
-            &views.step[window.clone()],
+            &views.step,
+            window.clone(),
             running,
             |d, j| d.store(self.k.0[j] as u64, Relaxed),
         );
         put_int_lanes::<_, ALL>(
             on(View::InSoil),
-            &views.in_soil[window.clone()],
+            &views.in_soil,
+            window.clone(),
             running,
             |d, j| d.store(u8::from(self.soil.in_soil.0[j] > 0.0), Relaxed),
         );
         put_int_lanes::<_, ALL>(
             on(View::Failures),
-            &views.failures[window],
+            &views.failures,
+            window,
             running,
             |d, j| d.store(self.failures.0[j] as u32, Relaxed),
         );

@@ -599,7 +599,11 @@ impl Group {
             self.step_scalars(k, views);
             self.remask();
         }
-        self.refresh_views(views);
+        // Tested here, not in the call: a bare `step()` loop keeps no view
+        // and so skips the call (its entry saves registers for the writes).
+        if views.kept() != 0 {
+            self.refresh_views(views);
+        }
     }
 
     /// `k` control periods of the lanes on the scalar path.
