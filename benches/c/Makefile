@@ -6,11 +6,11 @@ NATIVE  ?= -O3 -march=native
 all: excav_ref excav_ref_native
 
 # the default (portable x86-64 baseline) build: gcc -O3 -o excav_ref excav_ref.c -lm
-excav_ref: excav_ref.c
+excav_ref: excav_ref.c excav_common.h
 	$(CC) $(CFLAGS) -o $@ excav_ref.c -lm
 
 # second figure: the host's ISA (FMA contraction, AVX encodings)
-excav_ref_native: excav_ref.c
+excav_ref_native: excav_ref.c excav_common.h
 	$(CC) $(NATIVE) -o $@ excav_ref.c -lm
 
 check: excav_ref excav_ref_native
@@ -46,15 +46,15 @@ excav_lanes_libm_avx2: excav_lanes.c FORCE
 	$(CC) $(LANES_AVX2) -DVMATH=0 -DW=$(W) -o $@ excav_lanes.c -lm
 
 # fixed widths: excav_lanes_sse2_w4, excav_lanes_avx2_w16, ...
-excav_lanes_sse2_w%: excav_lanes.c
+excav_lanes_sse2_w%: excav_lanes.c excav_common.h
 	$(CC) $(LANES_SSE2) -DW=$* -o $@ excav_lanes.c -lm
-excav_lanes_avx2_w%: excav_lanes.c
+excav_lanes_avx2_w%: excav_lanes.c excav_common.h
 	$(CC) $(LANES_AVX2) -DW=$* -o $@ excav_lanes.c -lm
-excav_lanes_avx2fma_w%: excav_lanes.c
+excav_lanes_avx2fma_w%: excav_lanes.c excav_common.h
 	$(CC) $(LANES_AVX2FMA) -DW=$* -o $@ excav_lanes.c -lm
-excav_lanes_libm_sse2_w%: excav_lanes.c
+excav_lanes_libm_sse2_w%: excav_lanes.c excav_common.h
 	$(CC) $(LANES_SSE2) -DVMATH=0 -DW=$* -o $@ excav_lanes.c -lm
-excav_lanes_libm_avx2_w%: excav_lanes.c
+excav_lanes_libm_avx2_w%: excav_lanes.c excav_common.h
 	$(CC) $(LANES_AVX2) -DVMATH=0 -DW=$* -o $@ excav_lanes.c -lm
 
 # the step as fine per-phase loops over all W lanes (-DSPLIT=1|2|3, README),
@@ -62,27 +62,27 @@ excav_lanes_libm_avx2_w%: excav_lanes.c
 # interleaves the independent vector iterations of a small loop; it changes
 # no computed value). excav_lanes_split_* = SPLIT=2, the fastest here.
 SPLITF = -fschedule-insns -fsched-pressure
-excav_lanes_split_sse2_w%: excav_lanes.c
+excav_lanes_split_sse2_w%: excav_lanes.c excav_common.h
 	$(CC) $(LANES_SSE2) $(SPLITF) -DSPLIT=2 -DW=$* -o $@ excav_lanes.c -lm
-excav_lanes_split_avx2_w%: excav_lanes.c
+excav_lanes_split_avx2_w%: excav_lanes.c excav_common.h
 	$(CC) $(LANES_AVX2) $(SPLITF) -DSPLIT=2 -DW=$* -o $@ excav_lanes.c -lm
-excav_lanes_split1_sse2_w%: excav_lanes.c
+excav_lanes_split1_sse2_w%: excav_lanes.c excav_common.h
 	$(CC) $(LANES_SSE2) $(SPLITF) -DSPLIT=1 -DW=$* -o $@ excav_lanes.c -lm
-excav_lanes_split1_avx2_w%: excav_lanes.c
+excav_lanes_split1_avx2_w%: excav_lanes.c excav_common.h
 	$(CC) $(LANES_AVX2) $(SPLITF) -DSPLIT=1 -DW=$* -o $@ excav_lanes.c -lm
-excav_lanes_split3_sse2_w%: excav_lanes.c
+excav_lanes_split3_sse2_w%: excav_lanes.c excav_common.h
 	$(CC) $(LANES_SSE2) $(SPLITF) -DSPLIT=3 -DW=$* -o $@ excav_lanes.c -lm
-excav_lanes_split3_avx2_w%: excav_lanes.c
+excav_lanes_split3_avx2_w%: excav_lanes.c excav_common.h
 	$(CC) $(LANES_AVX2) $(SPLITF) -DSPLIT=3 -DW=$* -o $@ excav_lanes.c -lm
 # SPLIT=2 without the scheduler flags (for comparison)
-excav_lanes_split2ns_sse2_w%: excav_lanes.c
+excav_lanes_split2ns_sse2_w%: excav_lanes.c excav_common.h
 	$(CC) $(LANES_SSE2) -DSPLIT=2 -DW=$* -o $@ excav_lanes.c -lm
-excav_lanes_split2ns_avx2_w%: excav_lanes.c
+excav_lanes_split2ns_avx2_w%: excav_lanes.c excav_common.h
 	$(CC) $(LANES_AVX2) -DSPLIT=2 -DW=$* -o $@ excav_lanes.c -lm
 # #pragma omp simd on the two big step loops (gcc 12: the same binary)
-excav_lanes_omp_sse2_w%: excav_lanes.c
+excav_lanes_omp_sse2_w%: excav_lanes.c excav_common.h
 	$(CC) $(LANES_SSE2) -fopenmp-simd -DOMPSIMD=1 -DW=$* -o $@ excav_lanes.c -lm
-excav_lanes_omp_avx2_w%: excav_lanes.c
+excav_lanes_omp_avx2_w%: excav_lanes.c excav_common.h
 	$(CC) $(LANES_AVX2) -fopenmp-simd -DOMPSIMD=1 -DW=$* -o $@ excav_lanes.c -lm
 
 check_lanes:

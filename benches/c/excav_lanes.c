@@ -34,12 +34,7 @@
 #define _GNU_SOURCE 1
 #include <float.h>
 #include <stdbool.h>
-#include <math.h>
 #include <stdint.h>
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
-#include <time.h>
 
 #ifndef W
 #define W 8 /* lanes: a compile-time constant (-DW=2,4,8,16) */
@@ -57,6 +52,8 @@
 #define INLINE static inline __attribute__((always_inline))
 #define NOINLINE __attribute__((noinline))
 #define A64 __attribute__((aligned(64)))
+
+#include "excav_common.h" /* parameters, metrics, timers: excav_ref.c's */
 
 /* ------------------------------------------------------------------------ */
 /* Branch-free elementary functions (fdlibm / FreeBSD msun, Sun Microsystems  */
@@ -249,91 +246,8 @@ INLINE double v_atan2(double y, double x)
 #endif
 
 /* ------------------------------------------------------------------------ */
-/* Parameters: excav_ref.c's, the same values, filled in at run time          */
-/* ------------------------------------------------------------------------ */
-
-typedef struct {
-    double L1, L2, L3, g;
-    double W00, W01, W02, W11, W12, W22;
-    double w0, w1, w2;
-    double I0, I1, I2;
-    double Kx, Ky, Bx, By, mx, my, ground_y, slope, offset;
-    int moving, exit_stage;
-    double kp0, kp1, kp2, kd0, kd1, kd2;
-    double alx, aly, b0x, b0y, b1x, b1y, b2x, b2y, tau_f, fa, fb;
-    double x0, x1, y_path, T, phi3, L3c, L3s;
-    int elbow_up;
-    double up_sign; /* elbow up: -1, else 1 */
-    double dt, h;
-    int substeps, n_steps, n_path;
-    int compliance;
-} Params;
-
-NOINLINE static void init_params(Params *p, int compliance)
-{
-    const double lm[3] = {2.0, 2.0, 0.5};
-    const double ll[3] = {1.0, 1.0, 0.2};
-    const double jm[3] = {0.75, 0.75, 0.5};
-    const double bm[5] = {lm[0], lm[1], lm[2], jm[1], jm[2]};
-    const double bI[5] = {lm[0] * ll[0] * ll[0] / 12.0, lm[1] * ll[1] * ll[1] / 12.0,
-                          lm[2] * ll[2] * ll[2] / 12.0, 0.0, 0.0};
-    const int bk[5] = {0, 1, 2, 1, 2};
-    const double bd[5] = {ll[0] / 2.0, ll[1] / 2.0, ll[2] / 2.0, 0.0, 0.0};
-    double Wm[3][3] = {{0}}, w[3] = {0}, I[3] = {0};
-    int b, i, j;
-
-    memset(p, 0, sizeof *p);
-    for (b = 0; b < 5; b++) {
-        double R[3];
-        for (i = 0; i < 3; i++)
-            R[i] = i < bk[b] ? ll[i] : (i == bk[b] ? bd[b] : 0.0);
-        for (i = 0; i < 3; i++) {
-            for (j = 0; j < 3; j++)
-                Wm[i][j] += bm[b] * R[i] * R[j];
-            w[i] += bm[b] * R[i];
-        }
-        I[bk[b]] += bI[b];
-    }
-    p->L1 = ll[0]; p->L2 = ll[1]; p->L3 = ll[2]; p->g = 9.81;
-    p->W00 = Wm[0][0]; p->W01 = Wm[0][1]; p->W02 = Wm[0][2];
-    p->W11 = Wm[1][1]; p->W12 = Wm[1][2]; p->W22 = Wm[2][2];
-    p->w0 = w[0]; p->w1 = w[1]; p->w2 = w[2];
-    p->I0 = I[0]; p->I1 = I[1]; p->I2 = I[2];
-
-    p->Kx = 1200.0; p->Ky = 9700.0; p->Bx = 3500.0; p->By = 4000.0;
-    p->mx = 200.0; p->my = 0.0;
-    p->ground_y = 0.0; p->slope = 0.365; p->offset = 0.00754;
-    p->moving = 1; p->exit_stage = 1;
-
-    p->kp0 = 1000.0; p->kp1 = 1000.0; p->kp2 = 300.0;
-    p->kd0 = 127.9; p->kd1 = 83.8; p->kd2 = 2.83;
-
-    p->alx = 0.005e-3; p->aly = 0.01e-3;
-    p->b0x = 1.0e-3; p->b0y = 26.0e-3;
-    p->b1x = 0.9e-3; p->b1y = 23.4e-3;
-    p->b2x = 0.04; p->b2y = 0.22;
-    p->tau_f = 0.1;
-
-    p->x0 = 1.0; p->x1 = 0.5; p->y_path = p->ground_y - 0.15; p->T = 60.0;
-    p->phi3 = -M_PI / 2; p->elbow_up = 1;
-    p->up_sign = p->elbow_up ? -1.0 : 1.0;
-    p->dt = 1e-3; p->substeps = 1;
-    p->h = p->dt / p->substeps;
-    p->n_steps = (int)lround((60.0 + 10.0) / p->dt);
-    p->n_path = (int)lround(p->T / p->dt);
-
-    p->fa = exp(-p->dt / p->tau_f); /* set-up: glibc, as excav_ref */
-    p->fb = 1.0 - p->fa;
-    p->L3c = p->L3 * cos(p->phi3);
-    p->L3s = p->L3 * sin(p->phi3);
-    p->compliance = compliance;
-}
-
-/* ------------------------------------------------------------------------ */
 /* Per-lane kernels: excav_ref.c's, on scalars, branches as selects          */
 /* ------------------------------------------------------------------------ */
-
-typedef struct { double c0, s0, c1, s1, c2, s2; } Trig;
 
 INLINE void trig_of(double q0, double q1, double q2, Trig *t)
 {
@@ -624,6 +538,67 @@ typedef struct {
     double enter[W] A64;                         /* soil entry fallback */
 } Lanes;
 
+/* Step k's end for lane l: status 2 where the IK is unreachable, the
+ * theta1 redo flag, and the metrics (in_path is 1 or 0, steps 0..n_path:
+ * ae or 0 (<= the max), the sum + e^2 or + 0) */
+INLINE void lane_status_metrics(Lanes *restrict S, int l, int k, bool alive, bool reach,
+                                bool principal, double ty, double x_d, double y_d,
+                                double F_x, double F_y, double xf, double yf, double in_path)
+{
+    const double bs = S->bad_step[l], st = S->status[l];
+    const double err = ty - y_d, ae = fabs(err);
+    const double afx = fabs(F_x), afy = fabs(F_y), axf = fabs(xf), ayf = fabs(yf);
+    const double em = S->e_max[l], es = S->e_sq[l];
+    const double fmx = S->fmx[l], fmy = S->fmy[l], xfm = S->xfm[l], yfm = S->yfm[l];
+    const double aep = in_path * ae;
+    S->bad_step[l] = blend(alive & !reach, (double)k, bs);
+    S->status[l] = blend(alive & !reach, 2.0, st);
+    S->ik_redo[l] = alive & reach & !principal ? 1.0 : 0.0;
+    S->e_max[l] = aep > em ? aep : em;
+    S->e_sq[l] = es + in_path * (err * err);
+    S->fmx[l] = afx > fmx ? afx : fmx;
+    S->fmy[l] = afy > fmy ? afy : fmy;
+    S->xfm[l] = axf > xfm ? axf : xfm;
+    S->yfm[l] = ayf > yfm ? ayf : yfm;
+    S->x_des_last[l] = x_d;
+}
+
+/* soil entry / set-point reset / exit and the divergence test, after the
+ * step (trig of q_{k+1} in S->c0.., its rates in S->v0..) */
+INLINE void lane_events(const Params *restrict p, Lanes *restrict S, int l, int k)
+{
+    const double rho_x = p->L1 * S->c0[l] + p->L2 * S->c1[l] + p->L3 * S->c2[l];
+    const double rho_y = p->L1 * S->s0[l] + p->L2 * S->s1[l] + p->L3 * S->s2[l];
+    const double env_x = S->env_x[l], env_y = S->env_y[l], in_soil = S->in_soil[l];
+    const double st = S->status[l], bs = S->bad_step[l], nf = S->failures[l];
+    const bool soil = in_soil != 0.0, alive = st == 0.0;
+    const bool below = rho_y < p->ground_y;
+    const double depth = p->ground_y - rho_y > 0.0 ? p->ground_y - rho_y : 0.0;
+    const bool beyond = env_x - rho_x > p->slope * depth + p->offset;
+    const bool enter = below & !soil;
+    const bool mov = p->moving != 0;
+    const bool reset = below & soil & mov & beyond;
+    const double sv = S->v0[l] + S->v1[l] + S->v2[l];
+    const bool bad = !(sv - sv == 0.0); /* inf or NaN */
+    S->env_x[l] = blend(enter | reset, rho_x, env_x);
+    S->env_y[l] = blend(enter | reset, rho_y, env_y);
+    S->failures[l] = nf + blend(reset, 1.0, 0.0);
+    S->in_soil[l] = below ? 1.0 : 0.0;
+    S->enter[l] = enter & alive ? 1.0 : 0.0; /* velocity jump: fallback */
+    S->bad_step[l] = blend(alive & bad, (double)k, bs);
+    S->status[l] = blend(alive & bad, 1.0, st);
+}
+
+/* whether any lane has flag m set (a sum: it vectorises) */
+INLINE bool any_lane(const double *m)
+{
+    double any = 0.0;
+    int l;
+    for (l = 0; l < W; l++)
+        any += m[l];
+    return any != 0.0;
+}
+
 /* Phase A of step k for lane l: the measured force at x_k under tau_{k-1},
  * the path, the IK and its rates, the force filter and accommodation, the
  * metrics of step k. */
@@ -675,31 +650,11 @@ INLINE void phase_a(const Params *restrict p, Lanes *restrict S, int l, int k, d
     }
     S->qc0[l] = qc0; S->qc1[l] = qc1; S->qc2[l] = qc2;
     S->ik_x[l] = ikx; S->ik_y[l] = iky;
-    /* unreachable: status 2 at step k; else theta1 redone where needed */
-    {
-        const bool reach = ok & okc;
-        const double bs = S->bad_step[l], st = S->status[l];
-        S->bad_step[l] = blend(alive & !reach, (double)k, bs);
-        S->status[l] = blend(alive & !reach, 2.0, st);
-        S->ik_redo[l] = alive & reach & !(gok & gokc) ? 1.0 : 0.0;
-    }
-    /* metrics of step k */
-    {
-        const double err = d1.ty - y_d, ae = fabs(err);
-        const double afx = fabs(F_x), afy = fabs(F_y), axf = fabs(xf), ayf = fabs(yf);
-        const double em = S->e_max[l], es = S->e_sq[l];
-        const double fmx = S->fmx[l], fmy = S->fmy[l], xfm = S->xfm[l], yfm = S->yfm[l];
-        /* in_path is 1 or 0 (steps 0..n_path): ae or 0 (<= em), es + e^2 or es + 0 */
-        const double aep = in_path * ae;
-        S->e_max[l] = aep > em ? aep : em;
-        S->e_sq[l] = es + in_path * (err * err);
-        S->fmx[l] = afx > fmx ? afx : fmx;
-        S->fmy[l] = afy > fmy ? afy : fmy;
-        S->xfm[l] = axf > xfm ? axf : xfm;
-        S->yfm[l] = ayf > yfm ? ayf : yfm;
-        S->x_des_last[l] = x_d;
-        S->rho_x[l] = d1.tx;
-    }
+    /* unreachable: status 2 at step k; else theta1 redone where needed;
+     * the metrics of step k */
+    lane_status_metrics(S, l, k, alive, ok & okc, gok & gokc, d1.ty, x_d, y_d, F_x, F_y, xf,
+                        yf, in_path);
+    S->rho_x[l] = d1.tx;
 }
 
 /* Phase B of step k for lane l: the PD torque, the RK4 step (tau held), the
@@ -715,7 +670,6 @@ INLINE void phase_b(const Params *restrict p, Lanes *restrict S, int l, int k)
     double tau0, tau1, tau2;
     double a10, a11, a12, a20, a21, a22, a30, a31, a32, a40, a41, a42;
     double Q0, Q1, Q2, V0, V1, V2, B0, B1, B2, nq0, nq1, nq2, nv0, nv1, nv2;
-    double rho_x, rho_y;
     Trig tr;
 
     tau0 = p->kd0 * (w0 - v0) + p->kp0 * (S->qc0[l] - q0);
@@ -759,34 +713,9 @@ INLINE void phase_b(const Params *restrict p, Lanes *restrict S, int l, int k)
     trig_of(nq0, nq1, nq2, &tr);
     S->c0[l] = tr.c0; S->s0[l] = tr.s0; S->c1[l] = tr.c1;
     S->s1[l] = tr.s1; S->c2[l] = tr.c2; S->s2[l] = tr.s2;
-    rho_x = p->L1 * tr.c0 + p->L2 * tr.c1 + p->L3 * tr.c2;
-    rho_y = p->L1 * tr.s0 + p->L2 * tr.s1 + p->L3 * tr.s2;
-    {
-        const double st = S->status[l], bs = S->bad_step[l], nf = S->failures[l];
-        const bool soil = in_soil != 0.0, alive = st == 0.0;
-        const bool below = rho_y < p->ground_y;
-        const double depth = p->ground_y - rho_y > 0.0 ? p->ground_y - rho_y : 0.0;
-        const bool beyond = env_x - rho_x > p->slope * depth + p->offset;
-        const bool enter = below & !soil;
-        const bool mov = p->moving != 0;
-        const bool reset = below & soil & mov & beyond;
-        const double sv = nv0 + nv1 + nv2;
-        const bool bad = !(sv - sv == 0.0); /* inf or NaN */
-        S->env_x[l] = blend(enter | reset, rho_x, env_x);
-        S->env_y[l] = blend(enter | reset, rho_y, env_y);
-        S->failures[l] = nf + blend(reset, 1.0, 0.0);
-        S->in_soil[l] = below ? 1.0 : 0.0;
-        S->enter[l] = enter & alive ? 1.0 : 0.0; /* velocity jump: fallback */
-        S->bad_step[l] = blend(alive & bad, (double)k, bs);
-        S->status[l] = blend(alive & bad, 1.0, st);
-    }
+    lane_events(p, S, l, k);
 }
 
-typedef struct {
-    double max_depth_err, rms_depth_err, final_x_err, peak_fx, peak_fy;
-    double max_xf, max_yf, joint_work;
-    int failures, status, bad_step;
-} Metrics;
 
 /* the rare paths, out of line */
 NOINLINE static void ik_redo(const Params *p, Lanes *S)
@@ -825,7 +754,7 @@ INLINE void step_lanes(const Params *restrict p, Lanes *restrict S, int k, int l
                        const int comp)
 {
     const double t = k * p->dt, in_path = k <= p->n_path ? 1.0 : 0.0;
-    double s = t / p->T, pos, vel, any;
+    double s = t / p->T, pos, vel;
     int l;
     /* the minimum-jerk profile (then hold) is a function of the time alone,
      * common to the lanes (one duration T); each lane scales it by its own
@@ -838,10 +767,7 @@ INLINE void step_lanes(const Params *restrict p, Lanes *restrict S, int k, int l
 #endif
     for (l = 0; l < W; l++)
         phase_a(p, S, l, k, pos, vel, in_path, comp);
-    any = 0.0;
-    for (l = 0; l < W; l++)
-        any += S->ik_redo[l];
-    if (__builtin_expect(any != 0.0, 0))
+    if (__builtin_expect(any_lane(S->ik_redo), 0))
         ik_redo(p, S);
     if (last)
         return;
@@ -850,10 +776,7 @@ INLINE void step_lanes(const Params *restrict p, Lanes *restrict S, int k, int l
 #endif
     for (l = 0; l < W; l++)
         phase_b(p, S, l, k);
-    any = 0.0;
-    for (l = 0; l < W; l++)
-        any += S->enter[l];
-    if (__builtin_expect(any != 0.0, 0))
+    if (__builtin_expect(any_lane(S->enter), 0))
         soil_entry(p, S, k);
 }
 
@@ -1050,32 +973,6 @@ INLINE void loop_stage(const Params *restrict p, Lanes *restrict S, Tmp *restric
 #endif
 }
 
-/* soil entry / set-point reset / exit and the divergence test, after the
- * step (trig of q_{k+1} in S->c0..) */
-INLINE void lane_events(const Params *restrict p, Lanes *restrict S, int l, int k)
-{
-    const double rho_x = p->L1 * S->c0[l] + p->L2 * S->c1[l] + p->L3 * S->c2[l];
-    const double rho_y = p->L1 * S->s0[l] + p->L2 * S->s1[l] + p->L3 * S->s2[l];
-    const double env_x = S->env_x[l], env_y = S->env_y[l], in_soil = S->in_soil[l];
-    const double st = S->status[l], bs = S->bad_step[l], nf = S->failures[l];
-    const bool soil = in_soil != 0.0, alive = st == 0.0;
-    const bool below = rho_y < p->ground_y;
-    const double depth = p->ground_y - rho_y > 0.0 ? p->ground_y - rho_y : 0.0;
-    const bool beyond = env_x - rho_x > p->slope * depth + p->offset;
-    const bool enter = below & !soil;
-    const bool mov = p->moving != 0;
-    const bool reset = below & soil & mov & beyond;
-    const double sv = S->v0[l] + S->v1[l] + S->v2[l];
-    const bool bad = !(sv - sv == 0.0); /* inf or NaN */
-    S->env_x[l] = blend(enter | reset, rho_x, env_x);
-    S->env_y[l] = blend(enter | reset, rho_y, env_y);
-    S->failures[l] = nf + blend(reset, 1.0, 0.0);
-    S->in_soil[l] = below ? 1.0 : 0.0;
-    S->enter[l] = enter & alive ? 1.0 : 0.0;
-    S->bad_step[l] = blend(alive & bad, (double)k, bs);
-    S->status[l] = blend(alive & bad, 1.0, st);
-}
-
 /* the IK at (x, y) in lane arrays: angles, cp0, cp1, s2 (and ok, gok) */
 INLINE void loop_ik(const Params *restrict p, Tmp *restrict T, const double *restrict x,
                     const double *restrict y, double *restrict t1, double *restrict t2,
@@ -1116,7 +1013,7 @@ INLINE void step_lanes_split(const Params *restrict p, Lanes *restrict S, Tmp *r
                              int k, int last, const int comp)
 {
     const double t = k * p->dt, in_path = k <= p->n_path ? 1.0 : 0.0;
-    double s = t / p->T, pos, vel, any;
+    double s = t / p->T, pos, vel;
     int l;
     s = s < 0.0 ? 0.0 : (s > 1.0 ? 1.0 : s);
     pos = s * s * s * (10.0 + s * (-15.0 + 6.0 * s));
@@ -1208,34 +1105,11 @@ INLINE void step_lanes_split(const Params *restrict p, Lanes *restrict S, Tmp *r
         const bool okc = comp ? T->okc[l] != 0.0 : true;
         const bool gok = comp ? true : T->gok[l] != 0.0;
         const bool gokc = comp ? T->gokc[l] != 0.0 : true;
-        const bool reach = ok & okc;
-        const double bs = S->bad_step[l], st = S->status[l];
-        const double F_x = T->Fx[l], F_y = T->Fy[l];
         const double xf = comp ? T->xf[l] : 0.0, yf = comp ? T->yf[l] : 0.0;
-        const double y_d = T->yd[l];
-        S->bad_step[l] = blend(alive & !reach, (double)k, bs);
-        S->status[l] = blend(alive & !reach, 2.0, st);
-        S->ik_redo[l] = alive & reach & !(gok & gokc) ? 1.0 : 0.0;
-        {
-            const double ty = T->ty[l];
-            const double err = ty - y_d, ae = fabs(err);
-            const double afx = fabs(F_x), afy = fabs(F_y), axf = fabs(xf), ayf = fabs(yf);
-            const double em = S->e_max[l], es = S->e_sq[l];
-            const double fmx = S->fmx[l], fmy = S->fmy[l], xfm = S->xfm[l], yfm = S->yfm[l];
-            const double aep = in_path * ae;
-            S->e_max[l] = aep > em ? aep : em;
-            S->e_sq[l] = es + in_path * (err * err);
-            S->fmx[l] = afx > fmx ? afx : fmx;
-            S->fmy[l] = afy > fmy ? afy : fmy;
-            S->xfm[l] = axf > xfm ? axf : xfm;
-            S->yfm[l] = ayf > yfm ? ayf : yfm;
-            S->x_des_last[l] = T->xd[l];
-        }
+        lane_status_metrics(S, l, k, alive, ok & okc, gok & gokc, T->ty[l], T->xd[l], T->yd[l],
+                            T->Fx[l], T->Fy[l], xf, yf, in_path);
     }
-    any = 0.0;
-    for (l = 0; l < W; l++)
-        any += S->ik_redo[l];
-    if (__builtin_expect(any != 0.0, 0))
+    if (__builtin_expect(any_lane(S->ik_redo), 0))
         ik_redo(p, S);
     if (last)
         return;
@@ -1274,10 +1148,7 @@ INLINE void step_lanes_split(const Params *restrict p, Lanes *restrict S, Tmp *r
         lane_events(p, S, l, k);
     }
 #endif
-    any = 0.0;
-    for (l = 0; l < W; l++)
-        any += S->enter[l];
-    if (__builtin_expect(any != 0.0, 0))
+    if (__builtin_expect(any_lane(S->enter), 0))
         soil_entry(p, S, k);
 }
 #endif /* SPLIT */
@@ -1444,60 +1315,8 @@ static int test_math(void)
 }
 
 /* ------------------------------------------------------------------------ */
-/* CLI: excav_ref's                                                          */
+/* CLI                                                                       */
 /* ------------------------------------------------------------------------ */
-
-static double cpu_ns(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-    return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
-}
-
-static double now_ns(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
-}
-
-static int cmp_d(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
-static void print_metrics(const Params *p, const char *ctrl, const Metrics *m, int precise)
-{
-    static const char *st[] = {"ok", "diverged", "unreachable"};
-    printf("%-16s%s\n", "scenario", "paper-moving");
-    printf("%-16s%s\n", "controller", ctrl);
-    if (m->status)
-        printf("%-16s%s at t = %.3f s (step %d)\n", "status", st[m->status],
-               m->bad_step * p->dt, m->bad_step);
-    else
-        printf("%-16s%s\n", "status", st[0]);
-    if (m->status)
-        return;
-    printf("%-16s%.4f m   (path phase 0-%g s)\n", "max_depth_err", m->max_depth_err, p->T);
-    printf("%-16s%.4f m\n", "rms_depth_err", m->rms_depth_err);
-    printf("%-16s%.4f m   (at t = %g s)\n", "final_x_err", m->final_x_err, p->n_steps * p->dt);
-    printf("%-16s%.1f N\n", "peak_force_x", m->peak_fx);
-    printf("%-16s%.1f N\n", "peak_force_y", m->peak_fy);
-    printf("%-16s%d\n", "failures", m->failures);
-    printf("%-16s%.4f m\n", "max_x_f", m->max_xf);
-    printf("%-16s%.4f m\n", "max_y_f", m->max_yf);
-    printf("%-16s%.2f J\n", "joint_work", m->joint_work);
-    if (precise) {
-        printf("# full precision\n");
-        printf("max_depth_err=%.17g\nrms_depth_err=%.17g\nfinal_x_err=%.17g\n",
-               m->max_depth_err, m->rms_depth_err, m->final_x_err);
-        printf("peak_force_x=%.17g\npeak_force_y=%.17g\nfailures=%d\n",
-               m->peak_fx, m->peak_fy, m->failures);
-        printf("max_x_f=%.17g\nmax_y_f=%.17g\njoint_work=%.17g\n",
-               m->max_xf, m->max_yf, m->joint_work);
-    }
-}
 
 static int usage(void)
 {
@@ -1520,11 +1339,8 @@ int main(int argc, char **argv)
     if (argc < 2)
         return usage();
     ctrl = argv[1];
-    if (strcmp(ctrl, "pd") == 0)
-        comp = 0;
-    else if (strcmp(ctrl, "compliance") == 0)
-        comp = 1;
-    else
+    comp = controller_of(ctrl);
+    if (comp < 0)
         return usage();
     for (i = 2; i < argc; i++) {
         if (strcmp(argv[i], "--precise") == 0)
@@ -1565,8 +1381,8 @@ int main(int argc, char **argv)
         }
         qsort(ns, (size_t)bench, sizeof(double), cmp_d);
         qsort(cs, (size_t)bench, sizeof(double), cmp_d);
-        med = bench % 2 ? ns[bench / 2] : 0.5 * (ns[bench / 2 - 1] + ns[bench / 2]);
-        cmed = bench % 2 ? cs[bench / 2] : 0.5 * (cs[bench / 2 - 1] + cs[bench / 2]);
+        med = median_sorted(ns, bench);
+        cmed = median_sorted(cs, bench);
         print_metrics(&p, ctrl, &m[lane], precise);
         printf("bench           %d runs x %d lanes x %d steps: median %.1f ns/dig-step "
                "(min %.1f, max %.1f), median %.3f ms/run; cpu time median %.1f ns/dig-step\n",
