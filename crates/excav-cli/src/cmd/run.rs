@@ -121,17 +121,19 @@ pub fn run(a: RunArgs) -> Result<(), Failure> {
             return Err(Failure::Simulation(e));
         }
     };
+    // The log, the CSV and its sidecar in one commit: all appear, or none.
+    let mut files = Vec::new();
     if let Some(rec) = mcap {
-        rec.finish()?;
+        files.push(rec.finish_file()?);
     }
     if let Some(rec) = csv {
-        let mut files = vec![rec.into_file()?];
+        files.push(rec.into_file()?);
         if let Some(mut f) = meta_file {
             f.write_text(&meta_text(&sc.to_text(), &provenance("every", every)))?;
             files.push(f);
         }
-        AtomicFile::commit_all(files)?;
     }
+    AtomicFile::commit_all(files)?;
     out(&report(&a.scenario.scenario, &sc, &metrics, "ok"))
 }
 

@@ -439,10 +439,21 @@ impl PartialFile {
     }
 
     /// Flushes, syncs and renames the partial file to the output's name.
-    pub fn finish(mut self) -> Result<()> {
-        let w = self.w.take().expect("writer present until finish");
-        drop(flush_sync(w, true, &self.partial)?);
-        std::fs::rename(&self.partial, &self.target).map_err(|e| io_err(&self.path, e))
+    pub fn finish(self) -> Result<()> {
+        self.into_atomic().commit()
+    }
+
+    /// The partial file as an output renamed to its name at
+    /// [`AtomicFile::commit`], or with others at [`AtomicFile::commit_all`]
+    /// (a run's log and CSV appear together); dropped uncommitted, the
+    /// partial file goes.
+    pub fn into_atomic(mut self) -> AtomicFile {
+        AtomicFile {
+            path: self.path.clone(),
+            target: self.target.clone(),
+            holder: Holder::Named(self.partial.clone()),
+            w: self.w.take(),
+        }
     }
 
     /// Removes the partial file (a run that failed: there is nothing to keep).

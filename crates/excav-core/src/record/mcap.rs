@@ -1083,13 +1083,20 @@ impl McapRecorder {
 
     /// Completes the file (summary, footer) and renames it into place; the
     /// first write error, if any, instead (and the temporary is removed).
-    pub fn finish(mut self) -> Result<()> {
+    pub fn finish(self) -> Result<()> {
+        self.finish_file()?.commit()
+    }
+
+    /// Ends the log (summary and footer written) as an output to commit
+    /// with a run's others ([`AtomicFile::commit_all`]: all appear, or
+    /// none); dropped uncommitted, the partial file goes.
+    pub fn finish_file(mut self) -> Result<AtomicFile> {
         if let Some(e) = self.err.take() {
             return Err(e);
         }
         let mut w = self.w.take().expect("writer present until finish");
         w.finish().map_err(|e| mcap_err(&self.path, e))?;
-        w.into_inner().0.finish()
+        Ok(w.into_inner().0.into_atomic())
     }
 
     /// Stops here and keeps `PATH.partial`, its open chunk ended and flushed
