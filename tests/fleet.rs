@@ -340,4 +340,36 @@ fn a_fleet_keeps_current_only_the_views_asked_for() {
         assert!(all.step(2, &given, || false).unwrap());
         assert!(lazy.step(2, &given, || false).unwrap());
     }
+    // A view dropped is left alone by the batch lanes while the others stay
+    // current; kept again, it is written now from every running lane.
+    lazy.drop_views(&[View::Q]);
+    assert!(!lazy.views().is_kept(View::Q) && lazy.views().is_kept(View::Qd));
+    let q_dropped: Vec<f64> = (0..3 * n).map(|c| lazy.views().q.get(c)).collect();
+    let tau: Vec<f64> = (0..3 * n).map(|c| all.views().tau.get(c)).collect();
+    let given = Inputs {
+        tau: Some(&tau),
+        accommodation: None,
+    };
+    assert!(all.step(2, &given, || false).unwrap());
+    assert!(lazy.step(2, &given, || false).unwrap());
+    for &i in running.iter().filter(|&&i| i != 2) {
+        assert_eq!(lazy.views().q.get(i), q_dropped[i], "lane {i}: q dropped");
+        assert_ne!(
+            lazy.views().q.get(i),
+            all.views().q.get(i),
+            "lane {i} moved"
+        );
+        assert_eq!(
+            lazy.views().qd.get(i).to_bits(),
+            all.views().qd.get(i).to_bits(),
+            "lane {i}: qd still kept"
+        );
+    }
+    lazy.keep_views(&[View::Q]);
+    for &i in &running {
+        assert!(
+            same_view(lazy.views(), i, all.state(i).0.record()),
+            "lane {i}"
+        );
+    }
 }

@@ -12,9 +12,11 @@ of the per-period loop to the one call, and the median (and range) of each
 round's ratio of its two back-to-back loops, which a guest changing speed
 between rounds moves less.
 
-A Batch keeps current the views a program has taken (it pays for those
-only); every batch here takes the views excav.gym's observation and reward
-read (`--views`, "all" for every one), as a policy in the loop would.
+A Batch keeps current the views a program holds or reads (it pays for
+those only). Each controller is timed twice, round by round: with the views
+excav.gym's observation and reward read (`--views`, "all" for every one)
+held for the whole loop, as a policy in the loop has them, and bare (no
+view but the status, which is always current).
 
     python3 benches/python/batch_overhead.py [--n 1024] [--steps 2000] [--rounds 7]
 """
@@ -53,22 +55,22 @@ def main() -> None:
     sc = excav.Scenario.builtin("paper-moving")
     vary = excav.default_vary()
 
-    def fresh(ctrl: str) -> "excav.Batch":
+    def fresh(ctrl: str, names: list) -> tuple:
+        """A batch and the views `names` taken from it (kept current while held)."""
         b = excav.Batch(sc, a.n, vary=vary, seed=1, controller=ctrl, threads=a.threads)
-        for v in views:
-            getattr(b, v)
+        held = [getattr(b, v) for v in names]
         b.step(1)  # the pool awake
-        return b
+        return b, held
 
     print(f"lanes {a.n}, {a.steps} control periods a loop, median of {a.rounds} rounds")
     print(f"views taken: {', '.join(views)}")
     print(
-        "| controller | one step(k) (ms) | k × step() (ms) | per call (µs) | ratio "
+        "| controller | views | one step(k) (ms) | k × step() (ms) | per call (µs) | ratio "
         "| ratio a round: median (range) |"
     )
-    print("|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|")
     for ctrl in a.controllers.split(","):
-        b0 = fresh(ctrl)
+        b0, _ = fresh(ctrl, [])
         # External: gravity at the start pose, held (the lanes must run on).
         sim = excav.Simulator(sc)
         tau = np.tile(sim.arm.gravity(sim.state["q"]), (a.n, 1))
@@ -88,24 +90,29 @@ def main() -> None:
                     b.step()
 
         loops = {"one": one_call, "each": per_period}
-        times: dict = {k: [] for k in loops}
+        settings = {"held": views, "bare": []}
+        times: dict = {(s, k): [] for s in settings for k in loops}
         for _ in range(a.rounds):
-            for name, f in loops.items():
-                b = fresh(ctrl)
-                t0 = time.perf_counter()
-                f(b)
-                times[name].append(time.perf_counter() - t0)
-            if not (b.status == excav.Batch.RUNNING).all():
-                raise SystemExit(f"{ctrl}: lanes ended inside the loop; use fewer --steps")
-        one, each = (statistics.median(times[k]) for k in ("one", "each"))
-        # Each round's two loops ran back to back: their ratio is steadier
-        # than the ratio of the medians when the guest changes speed.
-        per_round = [e / o for o, e in zip(times["one"], times["each"])]
-        print(
-            f"| {ctrl} | {one * 1e3:.1f} | {each * 1e3:.1f} | {each / a.steps * 1e6:.1f} "
-            f"| {each / one:.2f}× | {statistics.median(per_round):.2f}× "
-            f"({min(per_round):.2f}–{max(per_round):.2f}) |"
-        )
+            for setting, names in settings.items():
+                for name, f in loops.items():
+                    b, held = fresh(ctrl, names)  # held through the loop
+                    t0 = time.perf_counter()
+                    f(b)
+                    times[setting, name].append(time.perf_counter() - t0)
+                if not (b.status == excav.Batch.RUNNING).all():
+                    raise SystemExit(f"{ctrl}: lanes ended inside the loop; use fewer --steps")
+        for setting in settings:
+            one, each = (statistics.median(times[setting, k]) for k in ("one", "each"))
+            # Each round's two loops ran back to back: their ratio is steadier
+            # than the ratio of the medians when the guest changes speed.
+            per_round = [e / o for o, e in zip(times[setting, "one"], times[setting, "each"])]
+            what = "views held" if setting == "held" else "bare"
+            print(
+                f"| {ctrl} | {what} | {one * 1e3:.1f} | {each * 1e3:.1f} "
+                f"| {each / a.steps * 1e6:.1f} | {each / one:.2f}× "
+                f"| {statistics.median(per_round):.2f}× "
+                f"({min(per_round):.2f}–{max(per_round):.2f}) |"
+            )
     print(f"(isa {b0.isa}, {b0.lanes} lanes a batch, {b0.threads} threads)")
 
 

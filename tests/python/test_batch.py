@@ -125,6 +125,45 @@ def test_a_view_first_taken_late_shows_the_current_step():
         _same_lane(b, i, sim.step(30))
 
 
+def test_a_view_neither_held_nor_read_stops_costing_and_comes_back_current():
+    # A view is kept current while an array over it (or a slice of it) is
+    # held, or it is read; after 64 calls of step with neither, the batch
+    # stops writing it (a program that looked once pays no more); read
+    # again, it shows the current step and is kept again.
+    import ctypes
+
+    n = 5
+    b = excav.Batch(_short(), n, vary=SOILS, seed=4)
+    sims = _simulators(b)
+    # The q column seen through a raw pointer only: no array over the view
+    # is held, so the batch may stop writing it.
+    addr = b.q.__array_interface__["data"][0]
+    raw = np.ctypeslib.as_array((ctypes.c_double * (3 * n)).from_address(addr))
+    held = b.qd  # held, never read through the batch again
+    tip_x = b.tip[:, 0]  # a slice holds its view
+    assert b.force is not None  # read every call below
+    q_at = []
+    for _ in range(70):
+        b.step()
+        b.force
+        q_at.append([sim.step()["q"] for sim in sims])
+    qd_now = [sim.state["qd"] for sim in sims]
+    for i, sim in enumerate(sims):
+        assert _bits(held[i]) == _bits(qd_now[i]), f"lane {i}: a held view is live"
+        assert _bits(tip_x[i]) == _bits(sim.state["tip"][0]), f"lane {i}: a held slice"
+        assert _bits(b.force[i]) == _bits(sim.state["force"]), f"lane {i}: read views"
+        # Written through call 64 (the last of 64 with neither), then not.
+        stale = [raw[k * n + i] for k in range(3)]
+        assert _bits(stale) == _bits(q_at[63][i]), f"lane {i}: q left at call 64"
+        assert _bits(stale) != _bits(q_at[69][i])
+    for i, sim in enumerate(sims):
+        assert _bits(b.q[i]) == _bits(sim.state["q"]), f"lane {i}: read again, current"
+    b.step(3)
+    for i, sim in enumerate(sims):
+        want = sim.step(3)["q"]
+        assert _bits([raw[k * n + i] for k in range(3)]) == _bits(want), "kept again"
+
+
 def test_views_outlive_the_batch():
     b = excav.Batch(_short(), 3)
     b.step(20)

@@ -626,28 +626,33 @@ impl<const W: usize> Batch<W> {
 
     /// The current step of the lanes `running` (a bit a lane) into lanes
     /// `first..first + W` of `views`: the values of [`Batch::record`] that
-    /// the views kept current show ([`crate::fleet::View`]), written straight
+    /// the views of `which` show ([`crate::fleet::View`] bits), written straight
     /// from the lanes (a fleet writes them after every call, so a call of one
     /// step pays for them every step: the common case of every lane running
     /// is written without a test a lane).
     #[inline(always)]
-    pub fn write_views(&self, first: usize, running: u32, views: &crate::fleet::Views) {
+    pub fn write_views(&self, first: usize, running: u32, views: &crate::fleet::Views, which: u32) {
         if running == (1u32 << W) - 1 {
-            self.put_views::<true>(first, running, views);
+            self.put_views::<true>(first, running, views, which);
         } else {
-            self.put_views::<false>(first, running, views);
+            self.put_views::<false>(first, running, views, which);
         }
     }
 
     /// [`Batch::write_views`]; `ALL`: every lane runs.
     #[inline(always)]
-    fn put_views<const ALL: bool>(&self, first: usize, running: u32, views: &crate::fleet::Views) {
+    fn put_views<const ALL: bool>(
+        &self,
+        first: usize,
+        running: u32,
+        views: &crate::fleet::Views,
+        which: u32,
+    ) {
         use crate::fleet::View;
         use std::sync::atomic::Ordering::Relaxed;
         let n = views.n;
-        let kept = views.kept();
         let put = |v: View, col: &crate::fleet::F64s, x: &[Lanes<W>]| {
-            if kept & v.bit() != 0 {
+            if which & v.bit() != 0 {
                 for (k, x) in x.iter().enumerate() {
                     col.put_lanes::<W, ALL>(k * n + first, &x.0, running);
                 }
@@ -668,7 +673,7 @@ impl<const W: usize> Batch<W> {
         // The integer columns over the group's window, checked once a
         // column (W long when every lane runs).
         let window = first..if ALL { first + W } else { (first + W).min(n) };
-        let on = |v: View| kept & v.bit() != 0;
+        let on = |v: View| which & v.bit() != 0;
         put_int_lanes::<_, ALL>(
             on(View::Step),
             &views.step,

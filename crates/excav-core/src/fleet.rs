@@ -153,6 +153,11 @@ impl View {
     pub(crate) const fn bit(self) -> u32 {
         1 << self as u8
     }
+
+    /// The set of `views`, a bit each.
+    fn bits(views: &[View]) -> u32 {
+        views.iter().fold(0, |m, v| m | v.bit())
+    }
 }
 
 /// The lanes' current step: every column is lane-major (value `k * n + i`
@@ -201,7 +206,7 @@ impl Views {
         let bytes = || (0..n).map(|_| AtomicU8::new(0)).collect();
         Views {
             n,
-            kept: AtomicU32::new(View::ALL.iter().fold(0, |m, v| m | v.bit())),
+            kept: AtomicU32::new(View::bits(&View::ALL)),
             t: F64s::new(n),
             step: (0..n).map(|_| AtomicU64::new(0)).collect(),
             q: F64s::new(3 * n),
@@ -601,8 +606,9 @@ impl Group {
         }
         // Tested here, not in the call: a bare `step()` loop keeps no view
         // and so skips the call (its entry saves registers for the writes).
-        if views.kept() != 0 {
-            self.refresh_views(views);
+        let kept = views.kept();
+        if kept != 0 {
+            self.refresh_views(views, kept);
         }
     }
 
@@ -634,12 +640,13 @@ impl Group {
         }
     }
 
-    /// Writes the views kept now of the lanes running in the batch.
-    fn refresh_views(&self, views: &Views) {
+    /// Writes the views of `which` ([`View::bit`]s) of the lanes running in
+    /// the batch.
+    fn refresh_views(&self, views: &Views, which: u32) {
         if let Some(b) = &self.batch
             && self.lanes != 0
         {
-            with_batch!(b, b => b.write_views(self.first, self.lanes, views));
+            with_batch!(b, b => b.write_views(self.first, self.lanes, views, which));
         }
     }
 }
@@ -946,11 +953,19 @@ impl Fleet {
     /// A new fleet keeps every view.
     pub fn keep_views(&self, views: &[View]) {
         let s = &*self.shared;
-        let add = views.iter().fold(0, |m, v| m | v.bit());
+        let add = View::bits(views);
         let before = s.views.kept.fetch_or(add, Ordering::Relaxed);
         if before | add != before {
-            s.each_group(|g| g.refresh_views(&s.views));
+            s.each_group(|g| g.refresh_views(&s.views, add & !before));
         }
+    }
+
+    /// Stops keeping `views` current after every call (a lane on the scalar
+    /// path, or ended, has every view current still); [`Fleet::keep_views`]
+    /// brings one back.
+    pub fn drop_views(&self, views: &[View]) {
+        let drop = View::bits(views);
+        self.shared.views.kept.fetch_and(!drop, Ordering::Relaxed);
     }
 
     /// Keeps only the status current after a call: a caller that reads few

@@ -18,7 +18,7 @@ use excav_core::sweep::{Lanes, SweepSpec, Vary, check_vary};
 use excav_core::{ControllerKind, Error, Metrics, Scenario, Simulator};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 
 /// numpy type strings, native-endian.
@@ -153,9 +153,21 @@ pub struct PyBatch {
     n: usize,
     lanes: Lanes,
     views: Vec<Py<PyAny>>,
-    /// Whether VIEWS[i] has been asked for (its view is kept current since).
+    /// Whether VIEWS[i] is kept current after every call: from when it is
+    /// read, while an array over it is held or it is read (see
+    /// [`IDLE_CALLS`]).
     kept: [AtomicBool; 16],
+    /// Whether VIEWS[i] was read since the last call of `step`.
+    read: [AtomicBool; 16],
+    /// Calls of `step` since VIEWS[i] was last held or read.
+    idle: [AtomicU32; 16],
 }
+
+/// Calls of `Batch.step` after which a view that is neither held (no array
+/// over it alive outside the batch) nor read is no longer kept current: a
+/// program that looked at a view once does not pay for it on every call
+/// after (reading it again brings it back, current).
+const IDLE_CALLS: u32 = 64;
 
 /// An integer argument in `lo..=hi`.
 fn bounded(arg: &Bound<'_, PyAny>, what: &str, lo: u64, hi: u64) -> PyResult<u64> {
@@ -460,19 +472,47 @@ impl PyBatch {
     }
 
     /// The array `name` of VIEWS. The fleet keeps a view current from the
-    /// first time it is asked for (a batch pays only for the views read).
+    /// first time it is asked for, while it is held or read (a batch pays
+    /// only for the views in use: [`PyBatch::drop_idle_views`]).
     fn view(&self, py: Python<'_>, name: &str) -> PyResult<Py<PyAny>> {
         let i = VIEWS
             .iter()
             .position(|v| v.0 == name)
             .expect("a view of VIEWS");
-        if let Some(v) = VIEWS[i].1
-            && !self.kept[i].load(Ordering::Relaxed)
-        {
-            self.inner()?.fleet.keep_views(&[v]);
-            self.kept[i].store(true, Ordering::Relaxed);
+        if let Some(v) = VIEWS[i].1 {
+            self.read[i].store(true, Ordering::Relaxed);
+            if !self.kept[i].load(Ordering::Relaxed) {
+                self.inner()?.fleet.keep_views(&[v]);
+                self.kept[i].store(true, Ordering::Relaxed);
+            }
         }
         Ok(self.views[i].clone_ref(py))
+    }
+
+    /// Stops keeping current the views neither held nor read for
+    /// [`IDLE_CALLS`] calls (a view is held while an array over it, or over
+    /// a slice of it, is alive: the batch's own reference is the one left
+    /// otherwise).
+    fn drop_idle_views(&self, _gil: Python<'_>, fleet: &Fleet) {
+        for (i, spec) in VIEWS.iter().enumerate() {
+            let Some(v) = spec.1 else { continue };
+            if !self.kept[i].load(Ordering::Relaxed) {
+                continue;
+            }
+            let read = self.read[i].swap(false, Ordering::Relaxed);
+            #[allow(unsafe_code)]
+            // SAFETY: the pointer is of an array the batch holds a strong
+            // reference to, alive, and the GIL is held: reading its count
+            // is what `Py_REFCNT` is for.
+            let refs = unsafe { pyo3::ffi::Py_REFCNT(self.views[i].as_ptr()) };
+            if read || refs > 1 {
+                self.idle[i].store(0, Ordering::Relaxed);
+            } else if self.idle[i].fetch_add(1, Ordering::Relaxed) + 1 >= IDLE_CALLS {
+                fleet.drop_views(&[v]);
+                self.kept[i].store(false, Ordering::Relaxed);
+                self.idle[i].store(0, Ordering::Relaxed);
+            }
+        }
     }
 
     /// The state objects of `lanes`.
@@ -571,6 +611,8 @@ impl PyBatch {
             lanes,
             views,
             kept: Default::default(),
+            read: Default::default(),
+            idle: Default::default(),
         })
     }
 
@@ -632,6 +674,7 @@ impl PyBatch {
         };
         let given = Given { tau, accommodation };
         let fleet = &inner.fleet;
+        self.drop_idle_views(py, fleet);
         let mut interrupt = None;
         let stepped = nopanic(py, || {
             fleet.step_given(k, given, || {
