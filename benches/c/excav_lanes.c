@@ -602,6 +602,17 @@ INLINE bool any_lane(const double *m)
 /* Phase A of step k for lane l: the measured force at x_k under tau_{k-1},
  * the path, the IK and its rates, the force filter and accommodation, the
  * metrics of step k. */
+/* The minimum-jerk profile (then hold) at time t: position and rate of the
+ * unit path, a function of the time alone, common to the lanes (one
+ * duration T); each lane scales it by its own end points in phase_a. */
+INLINE void min_jerk(const Params *restrict p, double t, double *pos, double *vel)
+{
+    double s = t / p->T;
+    s = s < 0.0 ? 0.0 : (s > 1.0 ? 1.0 : s);
+    *pos = s * s * s * (10.0 + s * (-15.0 + 6.0 * s));
+    *vel = (0.0 < t && t < p->T) ? s * s * (30.0 + s * (-60.0 + 30.0 * s)) / p->T : 0.0;
+}
+
 INLINE void phase_a(const Params *restrict p, Lanes *restrict S, int l, int k, double pos,
                     double vel, double in_path, const int comp)
 {
@@ -754,14 +765,9 @@ INLINE void step_lanes(const Params *restrict p, Lanes *restrict S, int k, int l
                        const int comp)
 {
     const double t = k * p->dt, in_path = k <= p->n_path ? 1.0 : 0.0;
-    double s = t / p->T, pos, vel;
+    double pos, vel;
     int l;
-    /* the minimum-jerk profile (then hold) is a function of the time alone,
-     * common to the lanes (one duration T); each lane scales it by its own
-     * end points in phase_a */
-    s = s < 0.0 ? 0.0 : (s > 1.0 ? 1.0 : s);
-    pos = s * s * s * (10.0 + s * (-15.0 + 6.0 * s));
-    vel = (0.0 < t && t < p->T) ? s * s * (30.0 + s * (-60.0 + 30.0 * s)) / p->T : 0.0;
+    min_jerk(p, t, &pos, &vel);
 #if OMPSIMD
 #pragma omp simd
 #endif
@@ -1013,11 +1019,9 @@ INLINE void step_lanes_split(const Params *restrict p, Lanes *restrict S, Tmp *r
                              int k, int last, const int comp)
 {
     const double t = k * p->dt, in_path = k <= p->n_path ? 1.0 : 0.0;
-    double s = t / p->T, pos, vel;
+    double pos, vel;
     int l;
-    s = s < 0.0 ? 0.0 : (s > 1.0 ? 1.0 : s);
-    pos = s * s * s * (10.0 + s * (-15.0 + 6.0 * s));
-    vel = (0.0 < t && t < p->T) ? s * s * (30.0 + s * (-60.0 + 30.0 * s)) / p->T : 0.0;
+    min_jerk(p, t, &pos, &vel);
 
     /* --- phase A: the measured force at x_k under tau_{k-1} --- */
 #if SPLIT == 1
