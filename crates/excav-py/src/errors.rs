@@ -193,6 +193,21 @@ where
         .map_err(panic_err)
 }
 
+/// [`nopanic`], releasing the GIL only if `long`: a release and re-take
+/// costs about as much as a control period, so a call of a few periods
+/// keeps it (other threads wait well under a switch interval).
+pub fn nopanic_if<T, F>(py: Python<'_>, long: bool, f: F) -> PyResult<T>
+where
+    F: FnOnce() -> T + Send,
+    T: Send,
+{
+    if long {
+        nopanic(py, f)
+    } else {
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).map_err(panic_err)
+    }
+}
+
 /// Runs a fallible core call with the GIL released, mapping its error.
 pub fn detached<T, F>(py: Python<'_>, f: F) -> PyResult<T>
 where

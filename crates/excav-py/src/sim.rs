@@ -4,7 +4,7 @@
 use crate::arm::PyArm;
 use crate::column::{Block, Column};
 use crate::convert::{fixed, integer};
-use crate::errors::{detached, nopanic, param_err, to_py};
+use crate::errors::{detached, nopanic, nopanic_if, param_err, to_py};
 use crate::scenario::{PyScenario, scenario_arg};
 use excav_core::record::mcap::McapRecorder;
 use excav_core::record::{COLUMNS, ColumnBlock, meta_text, push_f64, row_values};
@@ -18,6 +18,11 @@ use std::sync::Arc;
 
 /// Control steps between two checks for Ctrl-C (tens of ms of simulation).
 const CHUNK_STEPS: u64 = 20_000;
+
+/// The fewest control periods a `Simulator.step` call runs with the GIL
+/// released (fewer take well under 100 µs; releasing it for one period
+/// would add about a third to the call).
+const DETACH_STEPS: u64 = 64;
 
 const NCOL: usize = COLUMNS.len();
 
@@ -608,7 +613,9 @@ impl PySimulator {
     /// added to the controller's own from the next command on (the torque
     /// of the current period is already computed) and stays until given
     /// again. Raises SimulationError if the run fails (and again on every
-    /// later step).
+    /// later step). A call of 64 periods or more releases the GIL while it
+    /// runs; a shorter one keeps it (releasing it would cost about a third
+    /// of a period).
     #[pyo3(signature = (n = None, *, tau = None, accommodation = None))]
     fn step<'py>(
         &self,
@@ -655,7 +662,7 @@ impl PySimulator {
         while left > 0 && !live.sim.is_finished() {
             let chunk = left.min(CHUNK_STEPS);
             let sim = &mut live.sim;
-            let res = nopanic(py, || {
+            let res = nopanic_if(py, chunk >= DETACH_STEPS, || {
                 for _ in 0..chunk {
                     if sim.is_finished() {
                         break;
