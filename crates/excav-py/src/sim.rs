@@ -21,7 +21,7 @@ const CHUNK_STEPS: u64 = 20_000;
 
 /// The fewest control periods a `Simulator.step` call runs with the GIL
 /// released (fewer take well under 100 µs; releasing it for one period
-/// would add about a third to the call).
+/// would add about a quarter to the call).
 const DETACH_STEPS: u64 = 64;
 
 const NCOL: usize = COLUMNS.len();
@@ -614,8 +614,8 @@ impl PySimulator {
     /// of the current period is already computed) and stays until given
     /// again. Raises SimulationError if the run fails (and again on every
     /// later step). A call of 64 periods or more releases the GIL while it
-    /// runs; a shorter one keeps it (releasing it would cost about a third
-    /// of a period).
+    /// runs; a shorter one keeps it (releasing it costs about as much as
+    /// one period).
     #[pyo3(signature = (n = None, *, tau = None, accommodation = None))]
     fn step<'py>(
         &self,
