@@ -599,9 +599,6 @@ INLINE bool any_lane(const double *m)
     return any != 0.0;
 }
 
-/* Phase A of step k for lane l: the measured force at x_k under tau_{k-1},
- * the path, the IK and its rates, the force filter and accommodation, the
- * metrics of step k. */
 /* The minimum-jerk profile (then hold) at time t: position and rate of the
  * unit path, a function of the time alone, common to the lanes (one
  * duration T); each lane scales it by its own end points in phase_a. */
@@ -613,6 +610,9 @@ INLINE void min_jerk(const Params *restrict p, double t, double *pos, double *ve
     *vel = (0.0 < t && t < p->T) ? s * s * (30.0 + s * (-60.0 + 30.0 * s)) / p->T : 0.0;
 }
 
+/* Phase A of step k for lane l: the measured force at x_k under tau_{k-1},
+ * the path, the IK and its rates, the force filter and accommodation, the
+ * metrics of step k. */
 INLINE void phase_a(const Params *restrict p, Lanes *restrict S, int l, int k, double pos,
                     double vel, double in_path, const int comp)
 {

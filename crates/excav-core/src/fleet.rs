@@ -972,7 +972,7 @@ impl Fleet {
     /// views pays for those only ([`Fleet::keep_views`] brings one back). A
     /// lane on the scalar path, or ended, has every view current still.
     pub fn keep_no_views(&self) {
-        self.shared.views.kept.store(0, Ordering::Relaxed);
+        self.drop_views(&View::ALL);
     }
 
     /// The lanes' current step.

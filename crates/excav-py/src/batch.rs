@@ -155,7 +155,8 @@ pub struct PyBatch {
     views: Vec<Py<PyAny>>,
     /// Whether VIEWS[i] is kept current after every call: from when it is
     /// read, while an array over it is held or it is read (see
-    /// [`IDLE_CALLS`]).
+    /// [`IDLE_CALLS`]). The fleet's own bit, mirrored so that reading a
+    /// view takes no lock (another thread may be stepping).
     kept: [AtomicBool; 16],
     /// Whether VIEWS[i] was read since the last call of `step`.
     read: [AtomicBool; 16],

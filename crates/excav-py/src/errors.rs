@@ -189,8 +189,7 @@ where
     F: FnOnce() -> T + Send,
     T: Send,
 {
-    py.detach(move || std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)))
-        .map_err(panic_err)
+    nopanic_if(py, true, f)
 }
 
 /// [`nopanic`], releasing the GIL only if `long`: a release and re-take
@@ -201,11 +200,8 @@ where
     F: FnOnce() -> T + Send,
     T: Send,
 {
-    if long {
-        nopanic(py, f)
-    } else {
-        std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).map_err(panic_err)
-    }
+    let run = move || std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
+    if long { py.detach(run) } else { run() }.map_err(panic_err)
 }
 
 /// Runs a fallible core call with the GIL released, mapping its error.
