@@ -706,7 +706,9 @@ def test_another_thread_keeps_running_during_a_sweep(short):
     try:
         time.sleep(0.01)
         before = ticks
-        excav.sweep(short, samples=48, seed=1, threads=2)
+        # Long enough for a 1 ms ticker to tick well over 10 times on a
+        # fast core (48 samples took 13 ms on an AVX-512 guest: 9 ticks).
+        excav.sweep(short, samples=240, seed=1, threads=2)
         during = ticks - before
     finally:
         stop.set()
