@@ -658,11 +658,11 @@ impl PySimulator {
             }
             live.sim.set_accommodation_offset(acc);
         }
-        let mut left = n;
+        let (mut left, long) = (n, n >= DETACH_STEPS);
         while left > 0 && !live.sim.is_finished() {
             let chunk = left.min(CHUNK_STEPS);
             let sim = &mut live.sim;
-            let res = nopanic_if(py, chunk >= DETACH_STEPS, || {
+            let res = nopanic_if(py, long, || {
                 for _ in 0..chunk {
                     if sim.is_finished() {
                         break;
